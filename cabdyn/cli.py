@@ -1,0 +1,53 @@
+"""The ``cabdyn`` command line.
+
+Each command group lives in its own module (``cabdyn.cli_<group>``) exposing
+``register(subparsers)``; this module only dispatches and turns a
+:class:`~cabdyn.errors.ModelError` into a one-line message and exit status 2.
+Heavy imports happen inside the command handlers, so ``cabdyn --help`` is fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from cabdyn import __version__
+from cabdyn.errors import ModelError
+
+#: Modules that add command groups; each defines ``register(subparsers)``.
+COMMAND_MODULES: tuple[str, ...] = (
+    "cabdyn.cli_lumped",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser with every registered command."""
+    parser = argparse.ArgumentParser(
+        prog="cabdyn",
+        description="Analysis and selection of vehicle cab suspensions.",
+    )
+    parser.add_argument("--version", action="version", version=f"cabdyn {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except ModelError as exc:
+        print(f"cabdyn: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cabdyn: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
