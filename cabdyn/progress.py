@@ -22,7 +22,8 @@ def stderr_progress(min_interval: float = 0.5) -> Progress:
         if done < total and now - last[0] < min_interval:
             return
         last[0] = now
-        print(f"  {label} {done}/{total}", file=sys.stderr, flush=True)
+        sys.stderr.write(f"  {label} {done}/{total}\n")
+        sys.stderr.flush()
 
     return report
 

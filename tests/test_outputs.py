@@ -1,0 +1,50 @@
+"""All-or-nothing output writing."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cabdyn.errors import ModelError
+from cabdyn.outputs import dump_json, staged_directory
+
+
+def test_files_land_only_on_success(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    with staged_directory(out) as stage:
+        (stage / "a.txt").write_text("a")
+        (stage / "sub").mkdir()
+        (stage / "sub" / "b.txt").write_text("b")
+        assert not out.exists()
+    assert (out / "a.txt").read_text() == "a"
+    assert (out / "sub" / "b.txt").read_text() == "b"
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no scratch left behind
+
+
+def test_failure_leaves_target_untouched(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    with pytest.raises(RuntimeError), staged_directory(out) as stage:
+        (stage / "old.txt").write_text("new")
+        raise RuntimeError("boom")
+    assert (out / "old.txt").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_output_path_that_is_a_file(tmp_path: Path) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    with pytest.raises(ModelError, match="exists and is not a directory"):
+        with staged_directory(target):
+            pass
+
+
+def test_json_converts_numpy() -> None:
+    text = dump_json({"a": np.arange(3), "b": np.float64(1.5), "c": np.int64(2)})
+    assert '"b": 1.5' in text and '"c": 2' in text and "[\n    0," in text
+
+
+def test_json_rejects_nan() -> None:
+    with pytest.raises(ValueError):
+        dump_json({"a": float("nan")})
