@@ -1,0 +1,37 @@
+"""The 6-DOF lumped model: a rigid cab on N spring-damper mounts.
+
+Pipeline, one module per job:
+
+- :mod:`lumped.model` -- the data (body, mounts, response points, axis labels);
+- :mod:`lumped.loader` -- reading and validating model files;
+- :mod:`lumped.kinematics` -- rigid-body maps ``u = T(p) q``;
+- :mod:`lumped.assembly` -- mass, stiffness, damping and base-input matrices;
+- :mod:`lumped.modes` -- undamped and damped modes;
+- :mod:`lumped.tables` -- text tables for the command line.
+
+The rigid-body state is ``q = [x, y, z, rx, ry, rz]`` about the centroid, SI units.
+"""
+
+from lumped.assembly import BaseInput, SystemMatrices, assemble, base_matrices, mass_matrix
+from lumped.kinematics import rigid_transform
+from lumped.model import DOFS, AxisLabels, LumpedModel, Mount, Point, RigidBody
+from lumped.modes import DampedModes, Modes, damped_modes, undamped_modes
+
+__all__ = [
+    "DOFS",
+    "AxisLabels",
+    "BaseInput",
+    "DampedModes",
+    "LumpedModel",
+    "Modes",
+    "Mount",
+    "Point",
+    "RigidBody",
+    "SystemMatrices",
+    "assemble",
+    "base_matrices",
+    "damped_modes",
+    "mass_matrix",
+    "rigid_transform",
+    "undamped_modes",
+]
