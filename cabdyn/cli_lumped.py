@@ -1,0 +1,112 @@
+"""``cabdyn lumped ...``: the 6-DOF rigid cab on mounts.
+
+This module builds the ``lumped`` command group and its ``modes`` subcommand.
+Further subcommands of the group live in the modules listed in
+:data:`SUBCOMMAND_MODULES`; each defines ``register(subparsers)`` and receives
+the group's subparsers object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from typing import Any
+
+#: Modules adding subcommands to ``cabdyn lumped``; each defines ``register(subparsers)``.
+SUBCOMMAND_MODULES: tuple[str, ...] = ()
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``lumped`` command group to the top-level ``subparsers``."""
+    group = subparsers.add_parser(
+        "lumped",
+        help="6-DOF rigid cab on mounts: modes, response, sweeps",
+        description="The 6-DOF lumped model: a rigid cab on spring-damper mounts.",
+    )
+    sub = group.add_subparsers(dest="lumped_command", metavar="SUBCOMMAND", required=True)
+    _register_modes(sub)
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+
+
+def _register_modes(sub: Any) -> None:
+    p = sub.add_parser(
+        "modes",
+        help="undamped and damped modes of a lumped model",
+        description=(
+            "Natural frequencies, dominant motions, damped frequencies, damping ratios "
+            "and kinetic-energy distribution of a lumped model (default: the built-in "
+            "BR-400 cab)."
+        ),
+    )
+    p.add_argument("model", nargs="?", metavar="FILE",
+                   help="lumped model file (TOML); default: the built-in BR-400 model")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
+    p.add_argument("--thesis-order", action="store_true",
+                   help="list DOF in the thesis's order (y, rx, rz, z, x, ry)")
+    p.set_defaults(handler=run_modes)
+
+
+def load(path: str | None) -> Any:
+    """The model in ``path``, or the built-in BR-400 model when ``None``."""
+    from lumped.loader import builtin_model_path, load_model
+
+    return load_model(builtin_model_path() if path is None else path)
+
+
+def modes_report(model: Any, thesis_order: bool = False) -> dict[str, Any]:
+    """The JSON-ready result of ``cabdyn lumped modes``.
+
+    Shapes and energies are listed per mode (frequency order), components in
+    the order of ``dofs``.
+    """
+    from lumped.assembly import assemble
+    from lumped.model import DOFS
+    from lumped.modes import damped_modes, undamped_modes
+
+    system = assemble(model)
+    modes = undamped_modes(system)
+    damped = damped_modes(system)
+    order = list(model.axes.thesis_order) if thesis_order else list(range(6))
+    lam = damped.eigenvalues_hz
+    return {
+        "model": str(model.source) if model.source else None,
+        "dofs": [DOFS[j] for j in order],
+        "dof_names": [model.axes.dof_names[j] for j in order],
+        "frequencies_hz": modes.frequencies_hz,
+        "shapes": modes.shapes[order].T,
+        "dominant": list(modes.dominant),
+        "energy_pct": modes.energy_pct[:, order],
+        "effective_mass": modes.effective_mass[:, order],
+        "zero_modes": modes.zero_modes,
+        "damped_frequencies_hz": damped.damped_frequencies_hz,
+        "damping_ratios": damped.damping_ratios,
+        "damped_eigenvalues_hz": [[z.real, z.imag] for z in lam],
+        "damped_undamped_index": damped.undamped_index,
+    }
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """Handler of ``cabdyn lumped modes``."""
+    from cabdyn.outputs import dump_json
+    from lumped.assembly import assemble
+    from lumped.modes import damped_modes, undamped_modes
+    from lumped.tables import modes_table, shapes_table
+
+    model = load(args.model)
+    if args.json:
+        print(dump_json(modes_report(model, args.thesis_order)))
+        return 0
+    system = assemble(model)
+    modes = undamped_modes(system)
+    damped = damped_modes(system)
+    order = model.axes.thesis_order if args.thesis_order else None
+    print(f"model: {model.source}")
+    print(f"{len(model.mounts)} mounts, mass {model.body.mass:g} kg, "
+          f"{modes.zero_modes} zero-frequency modes")
+    print()
+    print(modes_table(modes, damped, model.axes, order))
+    print()
+    print("mode shapes (mass normalised, columns):")
+    print(shapes_table(modes, order))
+    return 0

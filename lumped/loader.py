@@ -1,0 +1,217 @@
+"""Reading and validating lumped model files (TOML).
+
+The file layout (every key is checked; unknown keys are errors)::
+
+    [axes]            # optional labels: lateral / vertical / longitudinal = "x" | "y" | "z"
+    [body]            # mass, centroid (3,), inertia (3, 3) about the centroid
+    [[mounts]]        # name, position, stiffness, damping?, axes?, rotational_stiffness?,
+                      # rotational_damping?, loss_factor?, group?
+    [[points]]        # optional response points: name, position
+    [excitation]      # optional, see lumped.excitation
+
+:func:`parse_mounts`, :func:`parse_points` and :func:`parse_axes` are public:
+the finite-element model files use the same tables.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+from cabdyn.schema import Table, load_toml
+from lumped.model import AxisLabels, LumpedModel, Mount, Point, RigidBody
+
+#: Relative tolerance of the symmetry, orthonormality and triangle-inequality checks.
+RTOL = 1e-6
+
+
+def builtin_model_path() -> Path:
+    """Path of the built-in BR-400 lumped model file."""
+    return Path(str(importlib.resources.files("cabdyn.data") / "br400_lumped.toml"))
+
+
+def load_model(path: str | Path) -> LumpedModel:
+    """Read and validate a lumped model file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    LumpedModel
+
+    Raises
+    ------
+    ModelError
+        Missing file, invalid TOML or any invalid key (the message names it).
+    """
+    path = Path(path)
+    data = load_toml(path)
+    model = model_from_dict(data, source=str(path), base_dir=path.parent)
+    return model.replace(source=path)
+
+
+def model_from_dict(
+    data: dict[str, Any], source: str = "", base_dir: Path = Path(".")
+) -> LumpedModel:
+    """Build a validated model from parsed TOML data.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed file.
+    source : str
+        File name used in error messages.
+    base_dir : Path
+        Directory against which relative paths in ``[excitation]`` resolve.
+
+    Returns
+    -------
+    LumpedModel
+    """
+    root = Table(data, "", source)
+    axes = parse_axes(root.table("axes", required=False))
+    body = parse_body(root.table("body"))
+    mounts = parse_mounts(root.tables("mounts", required=True))
+    if not mounts:
+        raise root.error("mounts", "expected at least one [[mounts]] entry, found none")
+    points = parse_points(root.tables("points"))
+    excitation = _parse_excitation(root.table("excitation", required=False), base_dir)
+    root.done()
+    return LumpedModel(body=body, mounts=mounts, points=points, axes=axes,
+                       excitation=excitation)
+
+
+def parse_axes(table: Table | None) -> AxisLabels:
+    """The ``[axes]`` labels (default: x lateral, y vertical, z longitudinal)."""
+    if table is None:
+        return AxisLabels()
+    default = AxisLabels()
+    names = ("lateral", "vertical", "longitudinal")
+    values = [table.string(n, getattr(default, n), choices=("x", "y", "z")) for n in names]
+    table.done()
+    if len(set(values)) != 3:
+        found = ", ".join(f"{n} = {v!r}" for n, v in zip(names, values))
+        raise table.error(None, f"expected each of x, y, z exactly once, found {found}")
+    return AxisLabels(*values)
+
+
+def parse_body(table: Table) -> RigidBody:
+    """The ``[body]`` table: positive mass, centroid and a physical inertia tensor."""
+    mass = table.number("mass", positive=True)
+    centroid = table.array("centroid", (3,))
+    inertia = table.array("inertia", (3, 3))
+    table.done()
+    check_inertia(inertia, table.key("inertia"), table.source)
+    return RigidBody(mass, centroid, inertia)
+
+
+def check_inertia(inertia: np.ndarray, key: str, source: str = "") -> None:
+    """Reject a tensor that is not symmetric, positive definite, or breaks I1 <= I2 + I3.
+
+    Raises
+    ------
+    ModelError
+        Naming ``key`` and the offending values.
+    """
+    where = f"{source}: {key}: " if source else f"{key}: "
+    scale = float(np.abs(inertia).max())
+    asym = float(np.abs(inertia - inertia.T).max())
+    if asym > RTOL * scale:
+        raise ModelError(where + f"expected a symmetric tensor, found asymmetry {asym:g}")
+    principal = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    if principal[0] <= 0.0:
+        raise ModelError(
+            where + f"expected a positive definite tensor, found principal moments "
+            f"{_fmt(principal)}"
+        )
+    if principal[2] > (principal[0] + principal[1]) * (1.0 + RTOL):
+        raise ModelError(
+            where + f"principal moments {_fmt(principal)} violate the triangle inequality "
+            "I3 <= I1 + I2 (no real mass distribution has them)"
+        )
+
+
+def parse_mounts(tables: Iterable[Table]) -> tuple[Mount, ...]:
+    """The ``[[mounts]]`` entries, with unique names."""
+    mounts: list[Mount] = []
+    seen: dict[str, str] = {}
+    for t in tables:
+        mount = parse_mount(t)
+        if mount.name in seen:
+            raise t.error("name", f"duplicate mount name {mount.name!r} (also {seen[mount.name]})")
+        seen[mount.name] = t.path
+        mounts.append(mount)
+    return tuple(mounts)
+
+
+def parse_mount(t: Table) -> Mount:
+    """One ``[[mounts]]`` entry."""
+    name = _name(t)
+    position = t.array("position", (3,))
+    stiffness = t.array("stiffness", (3,), nonnegative=True)
+    damping = t.array("damping", (3,), [0.0, 0.0, 0.0], nonnegative=True)
+    axes = t.array("axes", (3, 3), np.eye(3).tolist())
+    rot_k = t.array("rotational_stiffness", (3,), [0.0, 0.0, 0.0], nonnegative=True)
+    rot_c = t.array("rotational_damping", (3,), [0.0, 0.0, 0.0], nonnegative=True)
+    loss = t.number("loss_factor", 0.0, nonnegative=True)
+    group = t.string("group", "")
+    t.done()
+    check_axes(axes, t.key("axes"), t.source)
+    return Mount(name, position, stiffness, damping, axes, rot_k, rot_c, loss, group)
+
+
+def check_axes(axes: np.ndarray, key: str, source: str = "") -> None:
+    """Reject local axes that are not orthonormal and right-handed (rows)."""
+    where = f"{source}: {key}: " if source else f"{key}: "
+    err = float(np.abs(axes @ axes.T - np.eye(3)).max())
+    if err > RTOL:
+        raise ModelError(where + f"rows must be orthonormal, found |R R^T - I| = {err:.3g}")
+    det = float(np.linalg.det(axes))
+    if det < 0.0:
+        raise ModelError(where + f"rows must form a right-handed frame, found det = {det:.3g}")
+
+
+def parse_points(tables: Iterable[Table]) -> tuple[Point, ...]:
+    """The ``[[points]]`` entries, with unique names."""
+    points: list[Point] = []
+    seen: dict[str, str] = {}
+    for t in tables:
+        name = _name(t)
+        position = t.array("position", (3,))
+        t.done()
+        if name in seen:
+            raise t.error("name", f"duplicate point name {name!r} (also {seen[name]})")
+        seen[name] = t.path
+        points.append(Point(name, position))
+    return tuple(points)
+
+
+def _name(t: Table) -> str:
+    name = t.string("name")
+    if not name.strip():
+        raise t.error("name", "expected a non-empty name")
+    return name
+
+
+def _parse_excitation(table: Table | None, base_dir: Path) -> object | None:
+    """Delegate ``[excitation]`` to :func:`lumped.excitation.parse_excitation`."""
+    if table is None:
+        return None
+    try:
+        from lumped.excitation import parse_excitation
+    except ModuleNotFoundError as exc:
+        if exc.name != "lumped.excitation":
+            raise
+        raise table.error(None, "excitation tables are not supported by this version") from None
+    return parse_excitation(table, base_dir)
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.6g}" for v in values) + ")"
