@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from fv16_common import E, NU, RHO, THICKNESS, Timer, clamped_nodes, emit, parse_args, plate_mesh
+from fv16_common import NU, RHO, THICKNESS, E, Timer, clamped_nodes, emit, parse_args, plate_mesh
 
 EIGEN_HEADER = "E I G E N V A L U E   O U T P U T"
 ROW = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s*$")
@@ -26,7 +26,9 @@ ROW = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s*$")
 
 def write_deck(path: Path, coords: np.ndarray, conn: np.ndarray, modes: int) -> None:
     """Write the FV16 frequency deck (1-based node and element numbers)."""
-    nodes = "\n".join(f"{i + 1}, {x:.12g}, {y:.12g}, {z:.12g}" for i, (x, y, z) in enumerate(coords))
+    nodes = "\n".join(
+        f"{i + 1}, {x:.12g}, {y:.12g}, {z:.12g}" for i, (x, y, z) in enumerate(coords)
+    )
     elems = "\n".join(f"{e + 1}, " + ", ".join(str(v + 1) for v in c) for e, c in enumerate(conn))
     fixed = clamped_nodes(coords) + 1
     nset = "\n".join(", ".join(str(v) for v in fixed[i : i + 16]) for i in range(0, fixed.size, 16))

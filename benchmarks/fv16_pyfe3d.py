@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 from fv16_common import (
-    E,
     NU,
     RHO,
     THICKNESS,
+    E,
     Timer,
     clamped_nodes,
     emit,
