@@ -1,0 +1,343 @@
+"""Base excitation of a lumped model: the ``[excitation]`` table and the input
+cross-spectral matrix.
+
+Each input is a base (chassis-side) acceleration at one mount along one of the
+mount's local axes, described by a one-sided acceleration PSD
+[(m/s^2)^2/Hz]: a constant, a two-column CSV file, or an ISO 8608 terrain class
+driven over at the vehicle speed.  Inputs are mutually uncorrelated unless they
+share a ``track``: inputs on one track see the same profile, delayed by
+``tau_i`` (explicit ``delay`` or ``(s_lead - s_i) / V`` from the mounts'
+longitudinal coordinates ``s`` and the speed ``V``, the vehicle moving towards
+the positive longitudinal axis), so that
+
+    S_ij(f) = sqrt(G_i(f) G_j(f)) exp(-j 2 pi f (tau_i - tau_j))
+
+for ``i, j`` on one track, ``S_ii = G_i`` and ``S_ij = 0`` otherwise.
+
+References
+----------
+Newland, D. E., *An Introduction to Random Vibrations, Spectral and Wavelet
+Analysis*, 3rd ed., Longman, 1993, ch. 7 (multiple inputs, cross-spectra) and
+ch. 10 (vehicle on a road: time-delayed inputs).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+from cabdyn.schema import Table, as_array
+from lumped import iso8608
+from lumped.assembly import BaseInput
+
+_DIRECTIONS = ("x", "y", "z")
+_INTERPOLATION = ("linear", "loglog")
+
+
+@dataclass(frozen=True, eq=False)
+class TabulatedPSD:
+    """A PSD tabulated at increasing frequencies, zero outside the table.
+
+    Attributes
+    ----------
+    frequencies : (n,) float [Hz]
+    values : (n,) float [(m/s^2)^2/Hz]
+    interpolation : "linear" or "loglog"
+    name : str
+        Where it came from (file name), for messages.
+    """
+
+    frequencies: np.ndarray
+    values: np.ndarray
+    interpolation: str = "linear"
+    name: str = ""
+
+    def evaluate(self, f: np.ndarray) -> np.ndarray:
+        """The PSD at ``f`` (n_f,) [Hz]: interpolated inside the table, 0 outside."""
+        inside = (f >= self.frequencies[0]) & (f <= self.frequencies[-1])
+        out = np.zeros_like(f, dtype=float)
+        if self.interpolation == "loglog":
+            out[inside] = np.exp(np.interp(np.log(f[inside]), np.log(self.frequencies),
+                                           np.log(self.values)))
+        else:
+            out[inside] = np.interp(f[inside], self.frequencies, self.values)
+        return out
+
+
+@dataclass(frozen=True)
+class TerrainPSD:
+    """Acceleration PSD of an ISO 8608 class at the vehicle speed (see :mod:`lumped.iso8608`)."""
+
+    terrain_class: str
+    waviness: float = 2.0
+    scale: float = 1.0
+
+    def evaluate(self, f: np.ndarray, speed: float) -> np.ndarray:
+        """(n_f,) float [(m/s^2)^2/Hz] at ``f`` [Hz] and ``speed`` [m/s]."""
+        gd0 = iso8608.class_coefficient(self.terrain_class)
+        return self.scale * iso8608.acceleration_psd(f, gd0, speed, self.waviness)
+
+
+@dataclass(frozen=True, eq=False)
+class ExcitationInput:
+    """One base acceleration input.
+
+    Attributes
+    ----------
+    mount : str
+    direction : "x", "y" or "z" (mount-local axis)
+    psd : float, TabulatedPSD or TerrainPSD
+        Constant [(m/s^2)^2/Hz] or a frequency-dependent description.
+    track : str or None
+        Inputs with the same track are fully coherent (time-delayed copies).
+    delay : float or None [s]
+        Explicit delay on the track; ``None`` derives it from the geometry.
+    key : str
+        Key path in the model file (for messages).
+    """
+
+    mount: str
+    direction: str
+    psd: float | TabulatedPSD | TerrainPSD
+    track: str | None = None
+    delay: float | None = None
+    key: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Excitation:
+    """The random base excitation of a model.
+
+    Attributes
+    ----------
+    frequencies : (n_f,) float [Hz]
+        Analysis grid (strictly increasing, > 0).
+    inputs : tuple of ExcitationInput, length m
+    speed : float or None [m/s]
+        Vehicle speed (terrain PSDs, geometric track delays).
+    source : str
+        File name for messages.
+    """
+
+    frequencies: np.ndarray
+    inputs: tuple[ExcitationInput, ...]
+    speed: float | None = None
+    source: str = ""
+
+    @property
+    def base_inputs(self) -> list[BaseInput]:
+        """The inputs as :class:`lumped.assembly.BaseInput` (same order)."""
+        return [BaseInput(i.mount, i.direction) for i in self.inputs]
+
+    def replace(self, **changes: object) -> Excitation:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+# -- reading -----------------------------------------------------------------------------
+
+
+def parse_excitation(table: Table, base_dir: Path) -> Excitation:
+    """Read the ``[excitation]`` table of a model file.
+
+    Parameters
+    ----------
+    table : cabdyn.schema.Table
+        The ``excitation`` table.
+    base_dir : Path
+        Directory of the model file; PSD files are relative to it.
+
+    Returns
+    -------
+    Excitation
+    """
+    frequencies = _grid(table)
+    vehicle = table.table("vehicle", required=False)
+    speed = None
+    if vehicle is not None:
+        speed = vehicle.number("speed", positive=True)
+        vehicle.done()
+    inputs = tuple(_input(t, base_dir) for t in table.tables("inputs", required=True))
+    table.done()
+    if not inputs:
+        raise table.error("inputs", "expected at least one [[excitation.inputs]] entry")
+    for item in inputs:
+        needs_speed = isinstance(item.psd, TerrainPSD) or (item.track and item.delay is None)
+        if needs_speed and speed is None:
+            raise table.error("vehicle.speed", f"required by {item.key} (terrain class or "
+                              "track without explicit delay)")
+    seen: dict[tuple[str, str], str] = {}
+    for item in inputs:
+        pair = (item.mount, item.direction)
+        if pair in seen:
+            raise table.error(None, f"{item.key} repeats mount {item.mount!r} direction "
+                              f"{item.direction!r} of {seen[pair]}")
+        seen[pair] = item.key
+    return Excitation(frequencies, inputs, speed, table.source)
+
+
+def _grid(table: Table) -> np.ndarray:
+    """The frequency grid: ``{start, stop, step}`` (inclusive) or an explicit array."""
+    raw = table.raw("frequencies")
+    key = table.key("frequencies")
+    if isinstance(raw, dict):
+        sub = Table(raw, key, table.source)
+        start = sub.number("start", positive=True)
+        stop = sub.number("stop", positive=True)
+        step = sub.number("step", positive=True)
+        sub.done()
+        if stop < start:
+            raise sub.error("stop", f"expected stop >= start = {start}, found {stop}")
+        n = round((stop - start) / step)
+        if abs(start + n * step - stop) > 1e-6 * step:
+            raise sub.error("step", f"(stop - start) / step = {(stop - start) / step:g} "
+                            "is not a whole number")
+        f = start + step * np.arange(n + 1)
+    else:
+        f = as_array(raw, (-1,), key, table.source)
+    if f.size < 2 or np.any(f <= 0.0) or np.any(np.diff(f) <= 0.0):
+        raise table.error("frequencies", f"expected at least 2 strictly increasing "
+                          f"frequencies > 0 Hz, found {f.size} values from {f.min():g}")
+    return f
+
+
+def _input(t: Table, base_dir: Path) -> ExcitationInput:
+    mount = t.string("mount")
+    direction = t.string("direction", choices=_DIRECTIONS)
+    given = [k for k in ("psd", "file", "terrain") if k in t]
+    if len(given) != 1:
+        raise t.error(None, "expected exactly one of psd, file, terrain, found "
+                      + (", ".join(given) or "none"))
+    psd: float | TabulatedPSD | TerrainPSD
+    if "psd" in t:
+        psd = t.number("psd", nonnegative=True)
+    elif "file" in t:
+        interp = t.string("interpolation", "linear", choices=_INTERPOLATION)
+        psd = read_psd_csv(base_dir / t.string("file"), interp, t.key("file"))
+    else:
+        psd = TerrainPSD(_terrain_class(t), t.number("waviness", 2.0, positive=True),
+                         t.number("scale", 1.0, nonnegative=True))
+    track = t.string("track", None) if "track" in t else None
+    delay = t.number("delay", nonnegative=True) if "delay" in t else None
+    if delay is not None and track is None:
+        raise t.error("delay", "a delay needs a track (inputs sharing a track are coherent)")
+    t.done()
+    return ExcitationInput(mount, direction, psd, track, delay, t.path)
+
+
+def _terrain_class(t: Table) -> str:
+    value = t.string("terrain")
+    try:
+        iso8608.class_coefficient(value)
+    except ModelError as exc:
+        raise t.error("terrain", str(exc)) from None
+    return value.strip().upper()
+
+
+def read_psd_csv(path: Path, interpolation: str = "linear", key: str = "file") -> TabulatedPSD:
+    """Read a two-column CSV (frequency [Hz], PSD) into a :class:`TabulatedPSD`.
+
+    Lines that are empty or start with ``#`` are skipped, and so is a first line
+    that is not numeric (a header).  Frequencies must be strictly increasing and
+    >= 0, PSD values >= 0 (> 0 and frequencies > 0 for ``loglog``).
+    """
+    if not path.is_file():
+        raise ModelError(f"{key}: PSD file {path} not found")
+    rows: list[tuple[float, float]] = []
+    with path.open(newline="", encoding="utf-8") as fh:
+        for line_no, row in enumerate(csv.reader(fh), start=1):
+            cells = [c.strip() for c in row]
+            if not cells or not any(cells) or cells[0].startswith("#"):
+                continue
+            values = _numeric_row(cells, path, line_no, header_ok=not rows and line_no == 1)
+            if values is not None:
+                rows.append(values)
+    if len(rows) < 2:
+        raise ModelError(f"{path}: expected at least 2 data rows (f, psd), found {len(rows)}")
+    data = np.array(rows)
+    f, g = data[:, 0], data[:, 1]
+    bad = np.flatnonzero(np.diff(f) <= 0.0)
+    if bad.size:
+        raise ModelError(f"{path}: frequencies must increase strictly; row {bad[0] + 2} "
+                         f"has {f[bad[0] + 1]:g} after {f[bad[0]]:g}")
+    if interpolation == "loglog" and (np.any(f <= 0.0) or np.any(g <= 0.0)):
+        raise ModelError(f"{path}: loglog interpolation needs frequencies and PSD values > 0")
+    return TabulatedPSD(f, g, interpolation, str(path))
+
+
+def _numeric_row(cells: list[str], path: Path, line_no: int,
+                 header_ok: bool) -> tuple[float, float] | None:
+    """Two finite numbers (f >= 0, psd >= 0) from a CSV row, or None for a header."""
+    if len(cells) != 2:
+        raise ModelError(f"{path}: line {line_no}: expected 2 columns (f, psd), "
+                         f"found {len(cells)}")
+    try:
+        f, g = float(cells[0]), float(cells[1])
+    except ValueError:
+        if header_ok:
+            return None
+        raise ModelError(f"{path}: line {line_no}: expected two numbers, found "
+                         f"{','.join(cells)!r}") from None
+    if not (math.isfinite(f) and math.isfinite(g)) or f < 0.0 or g < 0.0:
+        raise ModelError(f"{path}: line {line_no}: expected a frequency >= 0 and a PSD >= 0, "
+                         f"found {f:g}, {g:g}")
+    return f, g
+
+
+# -- spectra -----------------------------------------------------------------------------
+
+
+def input_psds(excitation: Excitation, frequencies: np.ndarray | None = None) -> np.ndarray:
+    """Auto-spectra of the inputs on the grid: (n_f, m) float [(m/s^2)^2/Hz]."""
+    f = excitation.frequencies if frequencies is None else np.asarray(frequencies, float)
+    cols = []
+    for item in excitation.inputs:
+        if isinstance(item.psd, TabulatedPSD):
+            cols.append(item.psd.evaluate(f))
+        elif isinstance(item.psd, TerrainPSD):
+            cols.append(item.psd.evaluate(f, float(excitation.speed or 0.0)))
+        else:
+            cols.append(np.full(f.shape, float(item.psd)))
+    return np.stack(cols, axis=-1)
+
+
+def input_delays(excitation: Excitation, longitudinal: dict[str, float]) -> np.ndarray:
+    """Delay of each input on its track [s] (0 for inputs without a track): (m,) float.
+
+    Parameters
+    ----------
+    excitation : Excitation
+    longitudinal : dict
+        Longitudinal coordinate [m] of each mount, by name.
+    """
+    tau = np.zeros(len(excitation.inputs))
+    for track in {i.track for i in excitation.inputs if i.track is not None}:
+        members = [j for j, i in enumerate(excitation.inputs) if i.track == track]
+        s = {j: longitudinal[excitation.inputs[j].mount] for j in members}
+        lead = max(s.values())
+        for j in members:
+            given = excitation.inputs[j].delay
+            tau[j] = given if given is not None else (lead - s[j]) / float(excitation.speed)
+    return tau
+
+
+def input_spectral_matrix(excitation: Excitation, longitudinal: dict[str, float]) -> np.ndarray:
+    """The input cross-spectral matrix S_in: (n_f, m, m) complex [(m/s^2)^2/Hz].
+
+    Diagonal from the auto-spectra; fully coherent, delayed entries between inputs
+    of one track (module docstring); zero elsewhere.
+    """
+    g = input_psds(excitation)
+    f = excitation.frequencies
+    tracks = [i.track for i in excitation.inputs]
+    same = np.array([[a is not None and a == b for b in tracks] for a in tracks])
+    np.fill_diagonal(same, True)
+    tau = input_delays(excitation, longitudinal)
+    amp = np.sqrt(g[:, :, None] * g[:, None, :])
+    phase = np.exp(-2j * np.pi * f[:, None, None] * (tau[:, None] - tau[None, :]))
+    return np.where(same, amp * phase, 0.0)
