@@ -84,6 +84,7 @@ def model_from_dict(
     points = parse_points(root.tables("points"))
     excitation = _parse_excitation(root.table("excitation", required=False), base_dir)
     root.done()
+    _check_excitation_mounts(excitation, mounts, source)
     return LumpedModel(body=body, mounts=mounts, points=points, axes=axes,
                        excitation=excitation)
 
@@ -211,6 +212,19 @@ def _parse_excitation(table: Table | None, base_dir: Path) -> object | None:
             raise
         raise table.error(None, "excitation tables are not supported by this version") from None
     return parse_excitation(table, base_dir)
+
+
+def _check_excitation_mounts(excitation: object | None, mounts: tuple[Mount, ...],
+                             source: str) -> None:
+    """Every excitation input must name one of the model's mounts."""
+    names = [m.name for m in mounts]
+    for item in getattr(excitation, "inputs", ()):
+        if item.mount not in names:
+            head = f"{source}: " if source else ""
+            raise ModelError(
+                f"{head}{item.key}.mount: unknown mount {item.mount!r}; expected one of "
+                + ", ".join(names)
+            )
 
 
 def _fmt(values: np.ndarray) -> str:
