@@ -13,7 +13,7 @@ import importlib
 from typing import Any
 
 #: Modules adding subcommands to ``cabdyn lumped``; each defines ``register(subparsers)``.
-SUBCOMMAND_MODULES: tuple[str, ...] = ()
+SUBCOMMAND_MODULES: tuple[str, ...] = ("cabdyn.cli_lumped_response",)
 
 
 def register(subparsers: Any) -> None:

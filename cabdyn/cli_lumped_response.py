@@ -1,0 +1,161 @@
+"""``cabdyn lumped response`` and ``cabdyn lumped sweep``: random response of the
+lumped model and parametric studies (added to the ``lumped`` group)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add ``response`` and ``sweep`` to the ``lumped`` group's ``subparsers``."""
+    p = subparsers.add_parser(
+        "response",
+        help="random response (PSD, RMS, peaks, ISO 2631-1) of a lumped model",
+        description=(
+            "Acceleration PSDs, RMS, peak PSD and main spectral peak of the 6 DOF at the "
+            "centroid and at every [[points]] entry, with ISO 2631-1 weighted RMS and the "
+            "vibration total value, for the model's [excitation] (default model: the "
+            "built-in BR-400 cab)."
+        ),
+    )
+    p.add_argument("model", nargs="?", metavar="FILE",
+                   help="lumped model file (TOML) with an [excitation] table")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
+    p.add_argument("--plot", metavar="DIR", help="write one PSD figure per location to DIR")
+    p.set_defaults(handler=run_response)
+
+    s = subparsers.add_parser(
+        "sweep",
+        help="parametric study: response for every combination of --set values",
+        description=(
+            "Evaluate the Cartesian product of the --set values (plus the unchanged "
+            "baseline) and tabulate natural frequencies, MSP, peak PSD and RMS per motion. "
+            "Keys: mounts.<name-or-group>.stiffness_scale, mounts.<name-or-group>."
+            "damping_scale, layout.front_half_spacing, layout.rear_half_spacing, "
+            "layout.points (3 or 4)."
+        ),
+    )
+    s.add_argument("model", nargs="?", metavar="FILE",
+                   help="lumped model file (TOML) with an [excitation] table")
+    s.add_argument("--set", dest="settings", action="append", default=[], required=True,
+                   metavar="KEY=V1,V2,...", help="a swept parameter (repeatable)")
+    s.add_argument("--at", default="centroid", metavar="LOCATION",
+                   help="centroid (default) or the name of a [[points]] entry")
+    s.add_argument("--csv", metavar="FILE", help="also write the table as CSV")
+    s.add_argument("--markdown", metavar="FILE", help="also write the table as Markdown")
+    s.set_defaults(handler=run_sweep)
+
+
+def _load(path: str | None) -> Any:
+    from lumped.loader import builtin_model_path, load_model
+
+    return load_model(builtin_model_path() if path is None else path)
+
+
+def response_report(model: Any, response: Any) -> dict[str, Any]:
+    """The JSON-ready result of ``cabdyn lumped response``."""
+    from lumped.model import DOFS
+
+    out: dict[str, Any] = {
+        "model": str(model.source) if model.source else None,
+        "frequencies_hz": response.frequencies,
+        "dof_names": dict(zip(DOFS, model.axes.motion_names)),
+        "weightings": dict(zip(DOFS, response.weightings)),
+    }
+    for loc in response.locations:
+        out[loc.name] = {
+            "psd": {d: loc.psd[:, k] for k, d in enumerate(DOFS)},
+            "rms": dict(zip(DOFS, loc.rms)),
+            "peak": dict(zip(DOFS, loc.peak)),
+            "msp_hz": dict(zip(DOFS, loc.msp_hz)),
+            "iso2631": {**dict(zip(DOFS, loc.weighted_rms)), "a_v": loc.a_v},
+        }
+    return out
+
+
+def response_text(model: Any, response: Any) -> str:
+    """The tables of ``cabdyn lumped response``."""
+    import numpy as np
+
+    from lumped.excitation import input_psds
+    from lumped.model import DOFS
+    from lumped.tables import format_table
+
+    exc = model.excitation
+    f = exc.frequencies
+    g = input_psds(exc)
+    lines = [f"model: {model.source}",
+             f"{len(exc.inputs)} base acceleration inputs, {f.size} frequencies "
+             f"{f[0]:g}-{f[-1]:g} Hz", ""]
+    rows = [[i.mount, i.direction, i.track or "-", f"{g[:, j].max():.4g}",
+             f"{np.sqrt(np.trapezoid(g[:, j], f)):.4g}"] for j, i in enumerate(exc.inputs)]
+    lines += [format_table(["input mount", "dir", "track", "max PSD", "RMS"], rows,
+                           "lllrr"), ""]
+    for loc in response.locations:
+        rows = [[d, model.axes.motion_names[k], f"{loc.msp_hz[k]:g}", f"{loc.peak[k]:.4g}",
+                 f"{loc.rms[k]:.4g}", response.weightings[k], f"{loc.weighted_rms[k]:.4g}"]
+                for k, d in enumerate(DOFS)]
+        lines += [f"acceleration response at {loc.name} (m/s^2, rad/s^2):",
+                  format_table(["dof", "motion", "MSP Hz", "peak PSD", "RMS", "ISO",
+                                "weighted RMS"], rows, "llrrrlr"),
+                  f"ISO 2631-1 vibration total value a_v = {loc.a_v:.4g} m/s^2", ""]
+    return "\n".join(lines).rstrip("\n")
+
+
+def run_response(args: argparse.Namespace) -> int:
+    """Handler of ``cabdyn lumped response``."""
+    from cabdyn.outputs import dump_json, staged_directory
+    from lumped.random import random_response
+
+    model = _load(args.model)
+    response = random_response(model)
+    if args.plot:
+        from lumped.plots import plot_location_psd
+
+        with staged_directory(args.plot) as stage:
+            for loc in response.locations:
+                plot_location_psd(response.frequencies, loc, model.axes.motion_names,
+                                  stage / f"psd_{_safe(loc.name)}.png")
+    if args.json:
+        print(dump_json(response_report(model, response)))
+    else:
+        print(response_text(model, response))
+        if args.plot:
+            print(f"\nplots written to {args.plot}")
+    return 0
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """Handler of ``cabdyn lumped sweep``."""
+    from cabdyn.errors import ModelError
+    from cabdyn.progress import stderr_progress
+    from lumped.sweep import csv_text, markdown_table, parse_setting
+    from lumped.sweep import run_sweep as sweep
+
+    model = _load(args.model)
+    settings = [parse_setting(text) for text in args.settings]
+    result = sweep(model, settings, args.at, progress=stderr_progress())
+    table = markdown_table(result)
+    for path, text in ((args.csv, csv_text(result)), (args.markdown, table)):
+        if path:
+            _write_whole(Path(path), text, ModelError)
+    sys.stdout.write(table)
+    return 0
+
+
+def _write_whole(path: Path, text: str, error: type[Exception]) -> None:
+    """Write ``text`` to ``path`` completely or not at all (temporary file, then rename)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise error(f"{path}: cannot write ({exc.strerror})") from None

@@ -1,0 +1,70 @@
+"""PSD plots of the random response (thesis figures 5.9-5.10).
+
+matplotlib is imported lazily with the Agg backend, so the computing modules
+never need it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lumped.model import DOFS
+from lumped.random import LocationResponse
+
+
+def plot_location_psd(
+    frequencies: np.ndarray,
+    location: LocationResponse,
+    dof_names: tuple[str, ...],
+    path: Path,
+) -> Path:
+    """One figure of a location's acceleration PSDs: translations and rotations in two
+    panels, log y axis, each main spectral peak labelled with its frequency.
+
+    Parameters
+    ----------
+    frequencies : (n_f,) float [Hz]
+    location : LocationResponse
+    dof_names : tuple of 6 str
+        Motion names for the legend ("lateral", "bounce", ...).
+    path : Path
+        Output file (format from the suffix, e.g. ``.png``).
+
+    Returns
+    -------
+    Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 7.0), sharex=True)
+    try:
+        for panel, dofs, unit in ((axes[0], range(3), "(m/s$^2$)$^2$/Hz"),
+                                  (axes[1], range(3, 6), "(rad/s$^2$)$^2$/Hz")):
+            for k in dofs:
+                _curve(panel, frequencies, location.psd[:, k], f"{DOFS[k]} {dof_names[k]}")
+            panel.set_yscale("log")
+            panel.set_ylabel(f"PSD [{unit}]")
+            panel.grid(True, which="both", alpha=0.3)
+            panel.legend(loc="lower right", fontsize=8)
+        axes[1].set_xlabel("frequency [Hz]")
+        axes[0].set_title(f"Acceleration PSD at {location.name}")
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def _curve(ax: object, f: np.ndarray, g: np.ndarray, label: str) -> None:
+    positive = g > 0.0
+    if not np.any(positive):
+        return
+    (line,) = ax.plot(f[positive], g[positive], label=label)  # type: ignore[attr-defined]
+    k = int(np.argmax(g))
+    ax.annotate(f"{f[k]:g} Hz", (f[k], g[k]), textcoords="offset points",  # type: ignore
+                xytext=(3, 4), fontsize=8, color=line.get_color())

@@ -1,0 +1,369 @@
+"""Parametric studies of the lumped model (the thesis's chapter VI).
+
+A study is a list of settings ``KEY=V1,V2,...``; the variants are their
+Cartesian product, always preceded by the unchanged model ("baseline").  Keys:
+
+``mounts.<name-or-group>.stiffness_scale``
+    Multiply the translational and rotational stiffness of the mounts whose name
+    or group is ``<name-or-group>`` (> 0).  The hysteretic part follows (eta k).
+``mounts.<name-or-group>.damping_scale``
+    Multiply their viscous and rotational damping (>= 0).
+``layout.front_half_spacing``
+    ``h`` [m]: the mounts of group ``front`` move to lateral ``c +/- h`` (``c`` the
+    centroid's lateral coordinate, the sign that of each mount's present offset),
+    their other coordinates kept.
+``layout.points``
+    3 or 4.  4 on a three-mount model splits the single mount of group ``rear`` into
+    two (``<name>-1`` at ``+g``, ``<name>-2`` at ``-g``, ``g`` from
+    ``layout.rear_half_spacing``) with half its stiffness and damping each; base
+    inputs at the split mount are copied to both halves as fully coherent inputs
+    (the two halves sit on one bracket), so ``g -> 0`` gives back the 3-point model.
+``layout.rear_half_spacing``
+    ``g`` [m]: the two mounts of group ``rear`` move to lateral ``c +/- g``.
+
+Scales are applied first, then the layout changes.  All variants with the same
+number of inputs are evaluated at once: their matrices are stacked into
+``(n_var, 6, 6)`` arrays and the transmissibility solved as
+``(n_var, n_f, 6, 6)`` batches.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+from cabdyn.progress import Progress, no_progress
+from lumped.assembly import assemble, base_matrices
+from lumped.excitation import Excitation, ExcitationInput, input_spectral_matrix
+from lumped.frf import location_transform, transmissibility
+from lumped.iso2631 import vibration_total_value, weighted_rms
+from lumped.model import DOFS, LumpedModel, Mount
+from lumped.random import (
+    axis_weightings,
+    mount_longitudinal,
+    output_psd,
+    require_excitation,
+    spectral_statistics,
+)
+
+_SCALES = {"stiffness_scale": ("stiffness", "rotational_stiffness"),
+           "damping_scale": ("damping", "rotational_damping")}
+_LAYOUT = ("front_half_spacing", "rear_half_spacing", "points")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One ``--set KEY=V1,V2,...``: a key and the values it takes."""
+
+    key: str
+    values: tuple[float, ...]
+
+
+def parse_setting(text: str) -> Setting:
+    """Parse ``"KEY=V1,V2,..."`` (the key is checked against a model by
+    :func:`apply_variant`)."""
+    key, sep, rest = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not rest.strip():
+        raise ModelError(f"--set {text!r}: expected KEY=V1,V2,...")
+    values = []
+    for item in rest.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise ModelError(f"--set {key}: expected numbers, found {item.strip()!r}") from None
+        if not math.isfinite(value):
+            raise ModelError(f"--set {key}: expected finite numbers, found {item.strip()!r}")
+        values.append(value)
+    return Setting(key, tuple(values))
+
+
+def variant_assignments(settings: Sequence[Setting]) -> list[dict[str, float]]:
+    """The baseline (empty) followed by the Cartesian product of ``settings``."""
+    keys = [s.key for s in settings]
+    if len(set(keys)) != len(keys):
+        raise ModelError(f"--set: a key is given twice in {', '.join(keys)}")
+    product = itertools.product(*(s.values for s in settings))
+    return [{}] + [dict(zip(keys, combo)) for combo in product] if settings else [{}]
+
+
+def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedModel:
+    """The model with one variant's settings applied (scales, then layout)."""
+    for key, value in assignment.items():
+        if key.startswith("mounts."):
+            model = _scale(model, key, value)
+        elif not key.startswith("layout.") or key[len("layout."):] not in _LAYOUT:
+            raise ModelError(f"--set {key}: unknown key; expected mounts.<name-or-group>."
+                             "stiffness_scale|damping_scale or layout."
+                             + "|".join(_LAYOUT))
+    layout = {k[len("layout."):]: v for k, v in assignment.items() if k.startswith("layout.")}
+    if "points" in layout:
+        model = _points(model, layout["points"], "rear_half_spacing" in layout)
+    if "rear_half_spacing" in layout:
+        model = _spread(model, "rear", layout["rear_half_spacing"], "layout.rear_half_spacing")
+    if "front_half_spacing" in layout:
+        model = _spread(model, "front", layout["front_half_spacing"],
+                        "layout.front_half_spacing")
+    return model
+
+
+def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
+    parts = key.split(".")
+    if len(parts) != 3 or parts[2] not in _SCALES:
+        raise ModelError(f"--set {key}: unknown key; expected mounts.<name-or-group>."
+                         "stiffness_scale or mounts.<name-or-group>.damping_scale")
+    target, field = parts[1], parts[2]
+    chosen = [m for m in model.mounts if target in (m.name, m.group)]
+    if not chosen:
+        raise ModelError(f"--set {key}: no mount or group named {target!r}; mounts are "
+                         + ", ".join(model.mount_names))
+    if value < 0.0 or (field == "stiffness_scale" and value == 0.0):
+        raise ModelError(f"--set {key}: expected a scale > 0, found {value:g}")
+    fields = _SCALES[field]
+
+    def change(m: Mount) -> Mount:
+        if target not in (m.name, m.group):
+            return m
+        return m.replace(**{f: value * getattr(m, f) for f in fields})
+
+    return model.map_mounts(change)
+
+
+def _lateral(model: LumpedModel) -> int:
+    return DOFS.index(model.axes.lateral)
+
+
+def _spread(model: LumpedModel, group: str, half: float, key: str) -> LumpedModel:
+    """Move the mounts of ``group`` to lateral ``c +/- half``."""
+    if half < 0.0:
+        raise ModelError(f"--set {key}: expected a half spacing >= 0 m, found {half:g}")
+    ax = _lateral(model)
+    c = model.body.centroid[ax]
+    members = [m for m in model.mounts if m.group == group]
+    if group == "rear" and len(members) != 2:
+        raise ModelError(f"--set {key}: needs two mounts of group 'rear', found "
+                         f"{len(members)} (set layout.points=4 to split a single rear mount)")
+    if not members:
+        raise ModelError(f"--set {key}: no mounts of group {group!r}")
+    signs = {}
+    for i, m in enumerate(members):
+        offset = m.position[ax] - c
+        sign = np.sign(offset) if offset != 0.0 else (1.0 if i == 0 else -1.0)
+        if offset == 0.0 and group != "rear":
+            raise ModelError(f"--set {key}: mount {m.name!r} is on the centre line; "
+                             "cannot tell which side it moves to")
+        signs[m.name] = sign
+
+    def change(m: Mount) -> Mount:
+        if m.name not in signs:
+            return m
+        p = m.position.copy()
+        p[ax] = c + signs[m.name] * half
+        return m.replace(position=p)
+
+    return model.map_mounts(change)
+
+
+def _points(model: LumpedModel, value: float, spacing_given: bool) -> LumpedModel:
+    n = len(model.mounts)
+    if value not in (3.0, 4.0):
+        raise ModelError(f"--set layout.points: expected 3 or 4, found {value:g}")
+    if value == n:
+        return model
+    rear = [m for m in model.mounts if m.group == "rear"]
+    if not (value == 4.0 and n == 3 and len(rear) == 1):
+        raise ModelError(f"--set layout.points={value:g}: only a three-mount model with one "
+                         f"mount of group 'rear' can be split; this model has {n} mounts, "
+                         f"{len(rear)} of group 'rear'")
+    if not spacing_given:
+        raise ModelError("--set layout.points=4: also set layout.rear_half_spacing "
+                         "(the lateral half distance g of the two rear mounts)")
+    return split_mount(model, rear[0].name)
+
+
+def split_mount(model: LumpedModel, name: str) -> LumpedModel:
+    """Replace mount ``name`` by two halves ``name-1``, ``name-2`` at its position
+    (half stiffness and damping each); its base inputs become coherent pairs."""
+    old = model.mount(name)
+    half = {f: 0.5 * getattr(old, f) for f in ("stiffness", "damping", "rotational_stiffness",
+                                               "rotational_damping")}
+    pair = (old.replace(name=f"{name}-1", **half), old.replace(name=f"{name}-2", **half))
+    mounts: list[Mount] = []
+    for m in model.mounts:
+        mounts.extend(pair if m.name == name else (m,))
+    new = model.replace_mounts(mounts)
+    if isinstance(model.excitation, Excitation):
+        new = new.replace(excitation=_split_inputs(model.excitation, name))
+    return new
+
+
+def _split_inputs(exc: Excitation, name: str) -> Excitation:
+    inputs: list[ExcitationInput] = []
+    for item in exc.inputs:
+        if item.mount != name:
+            inputs.append(item)
+            continue
+        track = item.track if item.track is not None else f"{name}/{item.direction} (split)"
+        delay = item.delay if item.track is not None else 0.0
+        for suffix in ("-1", "-2"):
+            inputs.append(ExcitationInput(f"{name}{suffix}", item.direction, item.psd,
+                                          track, delay, item.key))
+    return exc.replace(inputs=tuple(inputs))
+
+
+# -- evaluation ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """Results of a parametric study at one location.
+
+    Attributes
+    ----------
+    keys : tuple of str
+        The swept keys.
+    assignments : tuple of dict
+        Per variant, the key values (empty for the baseline).
+    location : str
+    dof_names : tuple of 6 str
+        Motion names of the 6 DOF ("lateral", "bounce", ...).
+    natural_hz : (n_var, 6) float [Hz]
+        Undamped natural frequencies, ascending.
+    rms, peak, msp_hz : (n_var, 6) float
+        Acceleration statistics per DOF at the location.
+    weighted_rms : (n_var, 6) float
+        ISO 2631-1 weighted RMS per DOF.
+    a_v : (n_var,) float [m/s^2]
+    """
+
+    keys: tuple[str, ...]
+    assignments: tuple[dict[str, float], ...]
+    location: str
+    dof_names: tuple[str, ...]
+    natural_hz: np.ndarray
+    rms: np.ndarray
+    peak: np.ndarray
+    msp_hz: np.ndarray
+    weighted_rms: np.ndarray
+    a_v: np.ndarray
+
+
+def natural_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Undamped natural frequencies of stacked systems: (n, 6) float [Hz], ascending.
+
+    Solves ``K phi = w^2 M phi`` as the symmetric ``L^-1 K L^-T`` with ``M = L L^T``.
+    """
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    A = Li @ K @ np.swapaxes(Li, -1, -2)
+    lam = np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, -1, -2)))
+    return np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
+
+
+def run_sweep(
+    model: LumpedModel,
+    settings: Sequence[Setting],
+    location: str = "centroid",
+    progress: Progress = no_progress,
+    chunk: int = 256,
+) -> SweepResult:
+    """Evaluate every variant of ``settings`` at ``location`` (centroid or a point name)."""
+    require_excitation(model)
+    if location != "centroid":
+        try:
+            model.point(location)
+        except KeyError as exc:
+            raise ModelError(str(exc.args[0])) from None
+    assignments = variant_assignments(settings)
+    variants = [apply_variant(model, a) for a in assignments]
+    n = len(variants)
+    out = {k: np.zeros((n, 6)) for k in ("nat", "rms", "peak", "msp", "w")}
+    groups: dict[int, list[int]] = {}
+    for i, v in enumerate(variants):
+        groups.setdefault(len(v.excitation.inputs), []).append(i)
+    done = 0
+    for members in groups.values():
+        for start in range(0, len(members), chunk):
+            idx = members[start:start + chunk]
+            _evaluate(variants, idx, location, out)
+            done += len(idx)
+            progress(done, n, "variants")
+    return SweepResult(tuple(s.key for s in settings), tuple(assignments), location,
+                       model.axes.motion_names, out["nat"], out["rms"], out["peak"],
+                       out["msp"], out["w"], vibration_total_value(out["w"][:, :3]))
+
+
+def _evaluate(variants: list[LumpedModel], idx: list[int], location: str,
+              out: dict[str, np.ndarray]) -> None:
+    """Batched response of ``variants[idx]`` (same number of inputs) into ``out``."""
+    chosen = [variants[i] for i in idx]
+    f = chosen[0].excitation.frequencies
+    mats = [assemble(v) for v in chosen]
+    base = [base_matrices(v, v.excitation.base_inputs) for v in chosen]
+    M, K, C, H = (np.stack([getattr(s, a) for s in mats]) for a in "MKCH")
+    Kp, Cp, Hp = (np.stack([b[j] for b in base]) for j in range(3))
+    S = np.stack([input_spectral_matrix(v.excitation, mount_longitudinal(v)) for v in chosen])
+    Hc = transmissibility(M, K, C, H, Kp, Cp, Hp, f)            # (n, n_f, 6, m)
+    if location != "centroid":
+        P = np.stack([location_transform(v.point(location).position[None, :],
+                                         v.body.centroid)[0] for v in chosen])
+        Hc = np.einsum("nij,nfjm->nfim", P, Hc)
+    psd = output_psd(Hc, S)                                      # (n, n_f, 6)
+    rms, peak, msp = spectral_statistics(f, psd)
+    out["nat"][idx] = natural_frequencies(M, K)
+    out["rms"][idx], out["peak"][idx], out["msp"][idx] = rms, peak, msp
+    weights = axis_weightings(chosen[0].axes)
+    out["w"][idx] = np.stack([weighted_rms(f, psd[:, :, k].T, w)
+                              for k, w in enumerate(weights)], axis=-1)
+
+
+# -- tables --------------------------------------------------------------------------------
+
+
+def _label(assignment: dict[str, float]) -> str:
+    if not assignment:
+        return "baseline"
+    return ", ".join(f"{k.split('.', 1)[1]}={v:g}" for k, v in assignment.items())
+
+
+def _rows(result: SweepResult) -> list[tuple[str, list[float]]]:
+    """(row name, one value per variant) in the thesis's table layout."""
+    rows = [(f"f{r + 1} [Hz]", list(result.natural_hz[:, r])) for r in range(6)]
+    for k, name in enumerate(result.dof_names):
+        unit = "m/s^2" if k < 3 else "rad/s^2"
+        rows.append((f"{name} MSP [Hz]", list(result.msp_hz[:, k])))
+        rows.append((f"{name} peak [({unit})^2/Hz]", list(result.peak[:, k])))
+        rows.append((f"{name} RMS [{unit}]", list(result.rms[:, k])))
+    rows.append(("a_v ISO 2631-1 [m/s^2]", list(result.a_v)))
+    return rows
+
+
+def markdown_table(result: SweepResult) -> str:
+    """The study as a Markdown table: one column per variant, rows as in thesis
+    Tables 6.1-6.5 (MSP, peak, RMS per motion), headed by the natural frequencies."""
+    head = ["quantity"] + [_label(a) for a in result.assignments]
+    lines = [f"Response at {result.location}", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, values in _rows(result):
+        lines.append("| " + " | ".join([name] + [f"{v:.4g}" for v in values]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def csv_text(result: SweepResult) -> str:
+    """The study as CSV: one row per variant, the swept keys then every quantity."""
+    import csv
+    import io
+
+    rows = _rows(result)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["variant", *result.keys, *(name for name, _ in rows)])
+    for i, a in enumerate(result.assignments):
+        keys = [repr(a[k]) if k in a else "" for k in result.keys]
+        writer.writerow([_label(a), *keys, *(repr(float(v[i])) for _, v in rows)])
+    return buf.getvalue()
