@@ -1,0 +1,283 @@
+"""Undamped natural modes: shift-invert Lanczos on the free DOFs.
+
+``K phi = omega^2 M phi`` is solved on the unconstrained DOFs with ARPACK
+(``scipy.sparse.linalg.eigsh``) in shift-invert mode, the operator
+``(K - sigma M)^-1`` coming from one sparse factorisation
+(:func:`fem.linalg.factorize`).  The default shift is negative and small, so
+``K - sigma M`` is positive definite even for a free-free model, and the modes
+nearest to it are the lowest ones, rigid-body modes first.
+
+Zero modes
+----------
+A mode counts as a zero (rigid-body or mechanism) mode when its frequency is
+below ``zero_tol_hz`` (default 1e-3 Hz).  Rounding leaves computed rigid-body
+eigenvalues of magnitude about ``eps * max(diag K / diag M)``: for
+``diag K / diag M`` up to 1e12 rad^2/s^2 (a very fine steel shell mesh) that
+is 1e-4 rad^2/s^2, i.e. about 2e-3 Hz at worst and typically 1e-5 Hz or less;
+the lowest elastic mode of a cab structure is several Hz.  Negative rounding
+values are clipped to 0 Hz in ``frequencies_hz``.
+:func:`mechanism_report` names the nodes of zero modes beyond the rigid ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from cabdyn.errors import ModelError
+from fem.dofs import NDOF_PER_NODE
+from fem.linalg import factorize
+
+SHIFT_FACTOR = 1e-8  # default sigma = -SHIFT_FACTOR * median(diag K / diag M) on free DOFs
+DENSE_LIMIT = 400  # at most this many free DOFs: dense generalized eigensolver
+
+
+@dataclass(frozen=True)
+class ModalResult:
+    """Natural modes of ``K phi = omega^2 M phi``.
+
+    Attributes
+    ----------
+    frequencies_hz : (k,) float [Hz]
+        Ascending; zero modes included (rounding negatives clipped to 0).
+    eigenvalues : (k,) float [rad^2/s^2]
+        ``omega^2`` as computed (may be slightly negative for zero modes).
+    shapes : (ndof, k) float
+        Full length (zeros on constrained DOFs), mass-normalised:
+        ``shapes.T @ M @ shapes = I``.
+    zero_modes : int
+        Number of modes below the zero tolerance.
+    sigma : float [rad^2/s^2]
+        Shift used.
+    """
+
+    frequencies_hz: np.ndarray
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    zero_modes: int
+    sigma: float
+
+
+def _fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
+    mask = np.zeros(n, dtype=bool)
+    if fixed is None:
+        return mask
+    fixed = np.asarray(fixed)
+    if fixed.dtype == bool:
+        if fixed.shape != (n,):
+            raise ValueError(f"fixed mask must have shape ({n},), got {fixed.shape}")
+        return fixed.copy()
+    mask[fixed.astype(np.int64)] = True
+    return mask
+
+
+def _empty_dofs(K: sp.csr_matrix, M: sp.csr_matrix) -> np.ndarray:
+    """DOFs whose rows of K and M are both identically zero (carry no energy)."""
+    k_rows = abs(K).sum(axis=1).A1
+    m_rows = abs(M).sum(axis=1).A1
+    return (k_rows == 0) & (m_rows == 0)
+
+
+def default_shift(K: sp.spmatrix, M: sp.spmatrix) -> float:
+    """A small negative shift scaled to the problem.
+
+    ``-SHIFT_FACTOR * median(diag K / diag M)`` over DOFs with positive
+    diagonal mass; that median is of the order of the mesh's highest
+    eigenvalues, so the shift sits far below the lowest elastic eigenvalue
+    while keeping ``cond(K - sigma M)`` near ``1 / SHIFT_FACTOR``.
+    """
+    dk = K.diagonal()
+    dm = M.diagonal()
+    ok = (dm > 0) & (dk > 0)
+    if not np.any(ok):
+        return -1.0
+    return -SHIFT_FACTOR * float(np.median(dk[ok] / dm[ok]))
+
+
+def _dense_modes(
+    K: sp.csr_matrix, M: sp.csr_matrix, count: int, sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Same shift-invert problem, dense: ``M x = mu (K - sigma M) x``, ``mu = 1/(lam - sigma)``."""
+    a = (K - sigma * M).toarray()
+    b = M.toarray()
+    n = a.shape[0]
+    try:
+        mu, x = sla.eigh(b, a, subset_by_index=[max(n - count, 0), n - 1])
+    except np.linalg.LinAlgError as exc:
+        raise ModelError(_singular_message(sigma)) from exc
+    finite = mu > 1e-14 * max(mu.max(initial=0.0), 1e-300)  # mu = 0: massless, infinite freq
+    return sigma + 1.0 / mu[finite], x[:, finite]
+
+
+def _sparse_modes(
+    K: sp.csr_matrix, M: sp.csr_matrix, count: int, sigma: float, backend: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    n = K.shape[0]
+    try:
+        solve = factorize((K - sigma * M).tocsr(), backend=backend)
+    except RuntimeError as exc:
+        raise ModelError(_singular_message(sigma)) from exc
+    op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
+    v0 = np.random.default_rng(0).standard_normal(n)  # generic and reproducible start
+    ncv = min(n, max(2 * count + 1, count + 20))
+    lam, x = spla.eigsh(K, k=count, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, ncv=ncv)
+    if not np.all(np.isfinite(lam)):
+        raise ModelError(_singular_message(sigma))
+    return lam, x
+
+
+def _singular_message(sigma: float) -> str:
+    return (
+        f"K - sigma M (sigma = {sigma:.3g}) is singular: some DOF combination has neither "
+        "stiffness nor mass (a massless mechanism, e.g. an unrestrained rotation of a node "
+        "that only carries springs or point masses without rotary inertia)"
+    )
+
+
+def solve_modes(
+    K: sp.spmatrix,
+    M: sp.spmatrix,
+    count: int,
+    fixed: np.ndarray | None = None,
+    *,
+    sigma: float | None = None,
+    zero_tol_hz: float = 1e-3,
+    backend: str | None = None,
+) -> ModalResult:
+    """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``.
+
+    Parameters
+    ----------
+    K, M : (ndof, ndof) sparse, symmetric
+        Stiffness [N/m, N m/rad] and mass [kg, kg m^2]; K positive semi-definite,
+        M positive semi-definite.
+    count : int
+        Number of modes wanted (fewer are returned if the free DOFs with
+        mass are fewer).
+    fixed : (ndof,) bool or (m,) int, optional
+        Constrained DOFs, eliminated (their shape entries are zero).  DOFs
+        whose K and M rows are both zero are eliminated as well.
+    sigma : float, optional [rad^2/s^2]
+        Shift; default :func:`default_shift` (negative, small).
+    zero_tol_hz : float [Hz]
+        Frequencies below this count as zero modes.
+    backend : str, optional
+        Factorisation backend for :func:`fem.linalg.factorize`.
+
+    Returns
+    -------
+    ModalResult
+
+    Raises
+    ------
+    ModelError
+        If ``K - sigma M`` is singular (a mechanism without mass).
+
+    References
+    ----------
+    Ericsson, T. and Ruhe, A., "The spectral transformation Lanczos method for
+    the numerical solution of large sparse generalized symmetric eigenvalue
+    problems", Math. Comp. 35 (1980) 1251-1268.
+    """
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    n = K.shape[0]
+    free = ~(_fixed_mask(fixed, n) | _empty_dofs(K, M))
+    idx = np.flatnonzero(free)
+    kf = K[idx][:, idx]
+    mf = M[idx][:, idx]
+    if sigma is None:
+        sigma = default_shift(kf, mf)
+    count = min(int(count), idx.size)
+    if idx.size <= DENSE_LIMIT or count >= idx.size - 1:
+        lam, x = _dense_modes(kf, mf, count, sigma)
+    else:
+        lam, x = _sparse_modes(kf, mf, count, sigma, backend)
+    order = np.argsort(lam)
+    lam, x = lam[order][:count], x[:, order][:, :count]
+    x = x / np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
+    shapes = np.zeros((n, x.shape[1]))
+    shapes[idx] = x
+    freq = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+    return ModalResult(freq, lam, shapes, int(np.sum(freq < zero_tol_hz)), float(sigma))
+
+
+@dataclass(frozen=True)
+class MechanismReport:
+    """Zero modes that are not rigid-body motions, located on the mesh.
+
+    Attributes
+    ----------
+    extra_modes : int
+        Dimension of the zero-mode subspace left after removing the
+        rigid-body motions it contains.
+    nodes : (m,) int
+        Node indices (or ids, if given), largest participation first.
+    participation : (m,) float
+        Share of the mechanism subspace's kinetic energy carried by each node
+        (over all nodes the shares sum to 1).
+    """
+
+    extra_modes: int
+    nodes: np.ndarray
+    participation: np.ndarray
+
+
+def mechanism_report(
+    shapes: np.ndarray,
+    M: sp.spmatrix,
+    R: np.ndarray,
+    *,
+    node_ids: np.ndarray | None = None,
+    top: int = 10,
+    rigid_tol: float = 1e-4,
+) -> MechanismReport:
+    """Nodes taking part in zero modes beyond the rigid-body ones.
+
+    Parameters
+    ----------
+    shapes : (ndof, z) float
+        The zero-mode shapes, mass-normalised (``ModalResult.shapes[:, :zero_modes]``).
+    M : (ndof, ndof) sparse
+        Mass matrix.
+    R : (ndof, 6) float
+        Rigid-body vectors (:func:`fem.rigid.rigid_body_vectors`).
+    node_ids : (n_nodes,) int, optional
+        Ids to report instead of 0-based node indices.
+    top : int
+        Number of nodes reported.
+    rigid_tol : float
+        A direction of the zero subspace counts as rigid when the cosine of
+        its (mass-weighted) principal angle to the rigid subspace exceeds
+        ``1 - rigid_tol``.
+
+    Notes
+    -----
+    The principal directions between ``span(shapes)`` and ``span(R)`` come
+    from the SVD of ``Z^T M Q`` with ``Z`` and ``Q`` M-orthonormal bases; the
+    directions with cosine ~1 are the rigid motions contained in the zero
+    subspace, the rest form the mechanism basis ``B``.  Node ``a`` carries the
+    energy share ``sum |B_d (M B)_d|`` over its six DOFs and all mechanisms.
+    """
+    z = np.asarray(shapes, dtype=float)
+    mz = np.asarray(M @ z)
+    z = z @ np.linalg.inv(np.linalg.cholesky(z.T @ mz)).T  # M-orthonormal
+    mr = np.asarray(M @ R)
+    q = R @ np.linalg.inv(np.linalg.cholesky(R.T @ mr)).T
+    u, s, _ = np.linalg.svd(z.T @ (M @ q), full_matrices=True)
+    cos = np.zeros(z.shape[1])
+    cos[: s.size] = s
+    basis = z @ u[:, cos < 1.0 - rigid_tol]
+    share = np.abs(basis * np.asarray(M @ basis)).sum(axis=1)
+    share = share.reshape(-1, NDOF_PER_NODE).sum(axis=1)
+    total = share.sum()
+    if basis.shape[1] == 0 or total == 0.0:
+        return MechanismReport(0, np.zeros(0, dtype=np.int64), np.zeros(0))
+    share /= total
+    order = np.argsort(share)[::-1][:top]
+    nodes = order if node_ids is None else np.asarray(node_ids)[order]
+    return MechanismReport(int(basis.shape[1]), nodes, share[order])
