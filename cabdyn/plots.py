@@ -1,0 +1,118 @@
+"""Matplotlib charts of the cross-check (Agg backend, files only).
+
+matplotlib is imported lazily; every figure is written with fixed size, DPI
+and no metadata so that the same input gives the same PNG.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.crosscheck import Comparison
+
+_DPI = 100
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: str | Path) -> Path:
+    fig.savefig(path, dpi=_DPI, metadata={"Software": None})
+    return Path(path)
+
+
+def mac_heatmap(
+    mac: np.ndarray,
+    path: str | Path,
+    *,
+    row_labels: Sequence[str],
+    col_labels: Sequence[str],
+    title: str = "MAC (lumped x FE)",
+    highlight: Sequence[tuple[int, int]] = (),
+) -> Path:
+    """A heat map of a MAC matrix with its values written in the cells.
+
+    Parameters
+    ----------
+    mac : (p, n) float in [0, 1]
+    path : str or Path
+        PNG to write.
+    row_labels, col_labels : sequences of str
+        Tick labels (lumped modes, FE modes).
+    highlight : sequence of (row, column)
+        Cells outlined (the pairs).
+    """
+    plt = _pyplot()
+    p, n = mac.shape
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * n + 2.5), 0.55 * p + 2.2))
+    try:
+        im = ax.imshow(mac, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
+        for i in range(p):
+            for j in range(n):
+                ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=7,
+                        color="white" if mac[i, j] > 0.6 else "black")
+        for i, j in highlight:
+            ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="red"))
+        ax.set_xticks(range(n), col_labels, rotation=90, fontsize=7)
+        ax.set_yticks(range(p), row_labels, fontsize=8)
+        ax.set_xlabel("FE mode")
+        ax.set_ylabel("lumped mode")
+        ax.set_title(title)
+        fig.colorbar(im, ax=ax, fraction=0.04)
+        fig.tight_layout()
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def frequency_chart(
+    comparison: Comparison,
+    path: str | Path,
+    *,
+    reference: dict[str, Sequence[float]] | None = None,
+    labels: Sequence[str] = (),
+) -> Path:
+    """Paired FE and lumped frequencies side by side, per lumped mode.
+
+    Parameters
+    ----------
+    comparison : Comparison
+    path : str or Path
+    reference : dict of name to 6 frequencies [Hz], optional
+        Extra series (published values), drawn as hollow markers.
+    labels : sequence of str
+        Names of the lumped modes for the x axis.
+    """
+    plt = _pyplot()
+    p = len(comparison.lumped_frequencies_hz)
+    fe = np.full(p, np.nan)
+    for pair in comparison.pairs:
+        fe[pair.lumped] = comparison.fe_frequencies_hz[pair.fe]
+    x = np.arange(p)
+    series = [("lumped", comparison.lumped_frequencies_hz), ("FE (paired)", fe)]
+    series += list((reference or {}).items())
+    width = 0.8 / len(series)
+    fig, ax = plt.subplots(figsize=(8.0, 4.5))
+    try:
+        for k, (name, values) in enumerate(series):
+            ax.bar(x + (k - (len(series) - 1) / 2) * width, np.asarray(values, float), width,
+                   label=name, hatch="//" if k >= 2 else None,
+                   fill=k < 2, edgecolor=f"C{k}")
+        ax.set_xticks(x, labels or [f"{i + 1}" for i in x], rotation=20, fontsize=8)
+        ax.set_ylabel("frequency [Hz]")
+        ax.set_title("Mount modes: FE vs lumped")
+        ax.legend(fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+        fig.tight_layout()
+        return _save(fig, path)
+    finally:
+        plt.close(fig)

@@ -1,0 +1,316 @@
+"""Off-screen images of mode shapes (pyvista / VTK, no display needed).
+
+Each image shows the deformed cab coloured by the displacement magnitude (the
+mode scaled so that its largest nodal translation is 1) over a translucent
+ghost of the undeformed cab, with the mode number, frequency and dominant
+motion in the title.  The views follow the model's axis labels: the vertical
+axis points up; "front" looks along the longitudinal axis at the front of the
+cab, "side" along the lateral axis, "top" down the vertical axis.
+
+The window size and the camera are fixed by the undeformed geometry only, so
+the same input gives the same image.  pyvista is imported lazily.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.progress import Progress, no_progress
+from lumped.model import AxisLabels
+
+#: The views rendered by default, in the thesis's order (isometric, front, side, top).
+VIEWS: tuple[str, ...] = ("iso", "front", "side", "top")
+
+#: Image size of one view [pixels]; the four-view sheet is twice as wide and high.
+WINDOW_SIZE: tuple[int, int] = (800, 600)
+
+#: Frame size of the animated GIFs [pixels].
+GIF_SIZE: tuple[int, int] = (480, 360)
+
+#: Largest drawn displacement as a fraction of the cab's bounding-box diagonal.
+AMPLITUDE = 0.08
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+_CELL_VTK = {"line": 3, "triangle": 5, "quad": 9}
+
+
+@dataclass(frozen=True, eq=False)
+class ModeSet:
+    """Mode shapes on a mesh, ready to draw or export.
+
+    Attributes
+    ----------
+    points : (n, 3) float [m]
+        Node coordinates.
+    cells : tuple of (str, (m, k) int)
+        meshio-style cell blocks (``"quad"``, ``"triangle"``, ``"line"``; other
+        types are ignored when drawing).
+    displacements : (n_modes, n, 3) float
+        Nodal translations of each mode (any scaling).
+    frequencies_hz : (n_modes,) float [Hz]
+    labels : tuple of str
+        Dominant motion of each mode ("pitch + bounce", "structural").
+    numbers : (n_modes,) int
+        Mode numbers shown in titles and file names (1-based).
+    axes : AxisLabels
+    rotations : (n_modes, n, 3) float or None
+        Nodal rotations, exported to ParaView when given.
+    """
+
+    points: np.ndarray
+    cells: tuple[tuple[str, np.ndarray], ...]
+    displacements: np.ndarray
+    frequencies_hz: np.ndarray
+    labels: tuple[str, ...]
+    numbers: np.ndarray
+    axes: AxisLabels = AxisLabels()
+    rotations: np.ndarray | None = None
+
+    @property
+    def count(self) -> int:
+        """Number of modes."""
+        return len(self.frequencies_hz)
+
+    def title(self, i: int) -> str:
+        """``"Mode 3: 8.42 Hz, roll"`` for mode index ``i``."""
+        return f"Mode {self.numbers[i]}: {self.frequencies_hz[i]:.2f} Hz, {self.labels[i]}"
+
+    def stem(self, i: int) -> str:
+        """File-name stem of mode index ``i`` (``"mode_03"``)."""
+        return f"mode_{int(self.numbers[i]):02d}"
+
+
+def view_camera(points: np.ndarray, axes: AxisLabels, view: str) -> tuple:
+    """Camera position, focal point and view-up vector of a named view.
+
+    Parameters
+    ----------
+    points : (n, 3) float [m]
+    axes : AxisLabels
+    view : {"iso", "front", "side", "top"}
+
+    Returns
+    -------
+    (position (3,), focal point (3,), view up (3,)) and the parallel scale [m]
+    """
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * float(np.linalg.norm(hi - lo)) or 1.0
+    e = np.eye(3)
+    lat, ver, lon = (e[_AXIS[a]] for a in (axes.lateral, axes.vertical, axes.longitudinal))
+    directions = {
+        "front": (lon, ver),
+        "side": (lat, ver),
+        "top": (ver, lon),
+        "iso": ((lon + lat + ver) / np.sqrt(3.0), ver),
+    }
+    if view not in directions:
+        raise ValueError(f"unknown view {view!r}; views are {', '.join(directions)}")
+    d, up = directions[view]
+    position = centre + 4.0 * radius * d
+    return (tuple(position), tuple(centre), tuple(up)), 1.05 * radius
+
+
+def _pyvista():
+    import pyvista as pv
+    import vtk
+
+    vtk.vtkObject.GlobalWarningDisplayOff()
+    pv.OFF_SCREEN = True
+    return pv
+
+
+def _grid(pv, points: np.ndarray, cells: Sequence[tuple[str, np.ndarray]]):
+    """A pyvista UnstructuredGrid of the drawable cells."""
+    parts, types = [], []
+    for kind, conn in cells:
+        if kind not in _CELL_VTK or len(conn) == 0:
+            continue
+        conn = np.asarray(conn, dtype=np.int64)
+        parts.append(np.hstack([np.full((len(conn), 1), conn.shape[1]), conn]).ravel())
+        types.append(np.full(len(conn), _CELL_VTK[kind], dtype=np.uint8))
+    if not parts:
+        raise ValueError("the mesh has no drawable cells (line, triangle, quad)")
+    return pv.UnstructuredGrid(np.concatenate(parts), np.concatenate(types),
+                               np.asarray(points, dtype=float))
+
+
+def _unit_mode(u: np.ndarray) -> np.ndarray:
+    """Displacements scaled so that the largest nodal translation is 1."""
+    peak = float(np.linalg.norm(u, axis=1).max())
+    return u / peak if peak > 0.0 else u
+
+
+def _draw(pv, plotter, modes: ModeSet, i: int, view: str, phase: float = 1.0,
+          font_size: int = 14) -> None:
+    """Add the ghost, the deformed cab and the title of mode ``i`` to the active renderer."""
+    pts = np.asarray(modes.points, dtype=float)
+    u = _unit_mode(np.asarray(modes.displacements[i], dtype=float))
+    (position, focal, up), scale = view_camera(pts, modes.axes, view)
+    diag = 2.0 * scale / 1.05
+    ghost = _grid(pv, pts, modes.cells)
+    deformed = _grid(pv, pts + phase * AMPLITUDE * diag * u, modes.cells)
+    deformed.point_data["|u|"] = np.linalg.norm(u, axis=1)
+    plotter.add_mesh(ghost, color="lightgrey", opacity=0.2, line_width=1,
+                     show_scalar_bar=False, lighting=False)
+    plotter.add_mesh(deformed, scalars="|u|", cmap="viridis", clim=(0.0, 1.0), line_width=3,
+                     show_edges=False, scalar_bar_args={"title": "displacement (relative)",
+                                                        "n_labels": 3, "fmt": "%.1f"})
+    plotter.add_text(f"{modes.title(i)}  [{view}]", font_size=font_size, position="upper_left")
+    _set_camera(plotter, position, focal, up, scale)
+
+
+def _set_camera(plotter, position, focal, up, scale: float) -> None:
+    """Fix the active renderer's camera (orthographic) independently of the actors."""
+    cam = plotter.renderer.GetActiveCamera()
+    cam.SetFocalPoint(*focal)
+    cam.SetPosition(*position)
+    cam.SetViewUp(*up)
+    cam.ParallelProjectionOn()
+    cam.SetParallelScale(scale)
+    plotter.renderer.ResetCameraClippingRange()
+    plotter.camera_set = True
+
+
+class Canvas:
+    """One off-screen VTK window reused for many images of the same size.
+
+    Every image starts from an empty scene with the same camera settings, so
+    the pixels depend only on what is drawn, not on the images before.
+    Use as a context manager.
+    """
+
+    def __init__(self, window_size: tuple[int, int] = WINDOW_SIZE) -> None:
+        self.pv = _pyvista()
+        self.plotter = self.pv.Plotter(off_screen=True, window_size=list(window_size))
+        self.plotter.set_background("white")
+        self._warm = False
+
+    def __enter__(self) -> Canvas:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the window."""
+        self.plotter.close()
+
+    def image(self, modes: ModeSet, i: int, view: str, phase: float = 1.0,
+              font_size: int = 14) -> np.ndarray:
+        """RGB pixels ``(height, width, 3) uint8`` of mode index ``i`` in ``view``."""
+        if not self._warm:  # the first frame of a window draws its text slightly differently
+            self._warm = True
+            self.image(modes, i, view, phase, font_size)
+        pl = self.plotter
+        pl.clear_actors()
+        for name in list(pl.scalar_bars.keys()):
+            pl.remove_scalar_bar(name)
+        _draw(self.pv, pl, modes, i, view, phase=phase, font_size=font_size)
+        pl.render()
+        return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+
+
+def save_png(pixels: np.ndarray, path: str | Path) -> Path:
+    """Write RGB pixels as a PNG without metadata (same pixels, same bytes)."""
+    from PIL import Image
+
+    Image.fromarray(np.ascontiguousarray(pixels)).save(path, format="PNG", optimize=False)
+    return Path(path)
+
+
+def tile(images: Sequence[np.ndarray], columns: int = 2) -> np.ndarray:
+    """Tile equally sized images row by row, with a 2-pixel grey gutter."""
+    h, w, _ = images[0].shape
+    rows = -(-len(images) // columns)
+    gap = 2
+    sheet = np.full((rows * h + (rows - 1) * gap, columns * w + (columns - 1) * gap, 3), 160,
+                    dtype=np.uint8)
+    for k, img in enumerate(images):
+        r, c = divmod(k, columns)
+        sheet[r * (h + gap):r * (h + gap) + h, c * (w + gap):c * (w + gap) + w] = img
+    return sheet
+
+
+def render_view(modes: ModeSet, i: int, view: str, path: str | Path,
+                window_size: tuple[int, int] = WINDOW_SIZE) -> Path:
+    """One PNG of mode index ``i`` in ``view`` (a fresh window; see :class:`Canvas`).
+
+    Parameters
+    ----------
+    modes : ModeSet
+    i : int
+        Mode index (0-based into ``modes``).
+    view : {"iso", "front", "side", "top"}
+    path : str or Path
+        The PNG to write.
+    window_size : (int, int) [pixels]
+
+    Returns
+    -------
+    Path
+    """
+    with Canvas(window_size) as canvas:
+        return save_png(canvas.image(modes, i, view), path)
+
+
+def render_gif(modes: ModeSet, i: int, path: str | Path, view: str = "iso",
+               frames: int = 16, canvas: Canvas | None = None) -> Path:
+    """An animated GIF of mode index ``i`` oscillating through one period."""
+    from PIL import Image
+
+    own = canvas is None
+    canvas = canvas or Canvas(GIF_SIZE)
+    try:
+        images = [Image.fromarray(canvas.image(modes, i, view, phase=float(ph), font_size=10))
+                  for ph in np.sin(2.0 * np.pi * np.arange(frames) / frames)]
+    finally:
+        if own:
+            canvas.close()
+    images[0].save(path, save_all=True, append_images=images[1:], duration=80, loop=0)
+    return Path(path)
+
+
+def render_modes(
+    modes: ModeSet,
+    out: str | Path,
+    *,
+    views: Sequence[str] = VIEWS,
+    sheet: bool = True,
+    gif: bool = False,
+    progress: Progress = no_progress,
+) -> list[Path]:
+    """Render every mode of ``modes`` into ``out``.
+
+    Files are ``mode_NN_<view>.png``, ``mode_NN_sheet.png`` (the views tiled
+    2 x 2) and, with ``gif``, ``mode_NN.gif``.
+
+    Returns
+    -------
+    list of Path
+        The files written, in order.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    with Canvas(WINDOW_SIZE) as canvas:
+        gif_canvas = Canvas(GIF_SIZE) if gif else None
+        try:
+            for i in range(modes.count):
+                stem = modes.stem(i)
+                images = [canvas.image(modes, i, v) for v in views]
+                written.extend(save_png(img, out / f"{stem}_{v}.png")
+                               for img, v in zip(images, views))
+                if sheet:
+                    written.append(save_png(tile(images), out / f"{stem}_sheet.png"))
+                if gif_canvas is not None:
+                    written.append(render_gif(modes, i, out / f"{stem}.gif", canvas=gif_canvas))
+                progress(i + 1, modes.count, "rendering modes")
+        finally:
+            if gif_canvas is not None:
+                gif_canvas.close()
+    return written
