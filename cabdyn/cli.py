@@ -19,6 +19,7 @@ from cabdyn.errors import ModelError
 #: Modules that add command groups; each defines ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
     "cabdyn.cli_lumped",
+    "cabdyn.cli_fem",
 )
 
 

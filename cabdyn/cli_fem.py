@@ -1,0 +1,135 @@
+"""``cabdyn fem ...``: the finite-element engine's mass properties and modes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+DOFS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``fem`` command group to the top-level ``subparsers``."""
+    group = subparsers.add_parser(
+        "fem",
+        help="finite-element model: mass properties, natural modes",
+        description="The finite-element model: shells, beams, springs, point masses.",
+    )
+    sub = group.add_subparsers(dest="fem_command", metavar="SUBCOMMAND", required=True)
+    p = sub.add_parser("mass", help="mass, centroid and inertia tensor of an FE model",
+                       description="Mass properties from the assembled mass matrix, by set.")
+    p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
+    p.set_defaults(handler=run_mass)
+    p = sub.add_parser("modes", help="natural modes of an FE model",
+                       description="Natural frequencies and effective masses of an FE model.")
+    p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
+    p.add_argument("--count", type=_positive_int, default=None,
+                   help="number of modes (default: [modes] count of the file)")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
+    p.add_argument("--allow-mechanisms", action="store_true",
+                   help="report unexpected zero modes as a warning instead of an error")
+    p.set_defaults(handler=run_modes)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {value}")
+    return value
+
+
+def mass_report(path: str) -> dict[str, Any]:
+    """The JSON-ready result of ``cabdyn fem mass``."""
+    from fem.loader import load_fe_model
+    from fem.massprops import analytic_masses, mass_properties
+    from fem.system import build_system
+
+    model = load_fe_model(path)
+    system = build_system(model)
+    props = mass_properties(system.M, system.coords, system.mass_parts)
+    out = {"model": str(path), **props.to_dict()}
+    out.setdefault("by_set", {})
+    analytic = analytic_masses(model)
+    for name, entry in out["by_set"].items():
+        entry["analytic_mass_kg"] = analytic.get(name)
+    out["n_nodes"] = model.n_nodes
+    out["dropped_nodes"] = model.mesh.dropped_nodes
+    return out
+
+
+def modes_report(path: str, count: int | None, strict: bool) -> dict[str, Any]:
+    """The JSON-ready result of ``cabdyn fem modes``."""
+    from fem.analysis import modal_analysis
+    from fem.loader import load_fe_model
+
+    model = load_fe_model(path)
+    res = modal_analysis(model, count, strict=strict)
+    mech = res.mechanism
+    return {
+        "model": str(path),
+        "dofs": list(DOFS),
+        "frequencies_hz": res.frequencies_hz,
+        "ndof": res.ndof,
+        "ndof_total": res.ndof_total,
+        "zero_modes": res.zero_modes,
+        "expected_zero_modes": res.expected_zero_modes,
+        "reference_m": res.reference_m,
+        "effective_mass_pct": res.effective_mass_pct,
+        "effective_mass": res.effective_mass,
+        "participation": res.participation,
+        "mechanism": None if mech is None else {
+            "message": mech.message, "extra_modes": mech.extra_modes,
+            "nodes": mech.nodes, "sets": list(mech.sets)},
+    }
+
+
+def run_mass(args: argparse.Namespace) -> int:
+    """Handler of ``cabdyn fem mass``."""
+    from cabdyn.outputs import dump_json
+
+    report = mass_report(args.model)
+    if args.json:
+        print(dump_json(report))
+        return 0
+    print(f"mass          {report['mass_kg']:.6g} kg")
+    print("centroid      " + _vec(report["centroid_m"]) + " m")
+    print("inertia about the centroid [kg m^2]:")
+    for row in report["inertia_kgm2"]:
+        print("  " + _vec(row))
+    print("principal moments " + _vec(report["principal_moments_kgm2"]) + " kg m^2, axes (rows):")
+    for row in report["principal_axes"]:
+        print("  " + _vec(row))
+    print(f"\n{'set':<24}{'mass kg':>14}{'analytic kg':>14}  centroid m")
+    for name, entry in report["by_set"].items():
+        analytic = entry["analytic_mass_kg"]
+        a = f"{analytic:14.6g}" if analytic is not None else f"{'-':>14}"
+        print(f"{name:<24}{entry['mass_kg']:14.6g}{a}  {_vec(entry['centroid_m'])}")
+    return 0
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """Handler of ``cabdyn fem modes``."""
+    from cabdyn.outputs import dump_json
+
+    report = modes_report(args.model, args.count, strict=not args.allow_mechanisms)
+    if report["mechanism"] is not None:
+        print(f"cabdyn: warning: {report['mechanism']['message']}", file=sys.stderr)
+    if args.json:
+        print(dump_json(report))
+        return 0
+    print(f"{report['ndof']} unknowns ({report['ndof_total']} DOF), "
+          f"{report['zero_modes']} zero mode(s), expected {report['expected_zero_modes']}")
+    head = "".join(f"{d:>8}" for d in DOFS)
+    print(f"{'mode':>4}{'f Hz':>12}   effective mass % {head}")
+    for i, (f, pct) in enumerate(zip(report["frequencies_hz"], report["effective_mass_pct"])):
+        print(f"{i + 1:>4}{f:12.4f}   {'':17}" + "".join(f"{p:8.2f}" for p in pct))
+    return 0
+
+
+def _vec(values: Any) -> str:
+    return "  ".join(f"{v:12.6g}" for v in values)

@@ -1,0 +1,223 @@
+"""Modal analysis of an FE model: modes, effective masses and zero-mode checks.
+
+The eigenproblem is solved on the unknowns left by rigid links and supports
+(``K_r = T^T K T``, ``M_r = T^T M T``, :mod:`fem.constraints`); shapes are
+returned on the full DOF numbering.  A free model must have exactly 6 zero
+modes and a model on supports or mounts none; more, or parts of the mesh that
+no element connects to the rest, are a modelling error reported with the
+nodes and sets involved (:class:`Mechanism`), never returned silently.
+
+References
+----------
+.. [1] Craig, R. R., Kurdila, A. J., *Fundamentals of Structural Dynamics*,
+   2nd ed., Wiley, 2006, sec. 10.4 (participation factors, effective mass).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from cabdyn.errors import ModelError
+from fem.massprops import mass_properties
+from fem.modal import mechanism_report, solve_modes
+from fem.model import FEModel
+from fem.rigid import participation, rigid_body_vectors
+from fem.system import FESystem, build_system
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """Zero modes beyond those expected, or mesh parts left unconnected.
+
+    Attributes
+    ----------
+    message : str
+        One paragraph naming the nodes and sets involved.
+    extra_modes : int
+        Zero modes beyond the expected number (0 when found from connectivity only).
+    nodes : (m,) int
+        Nodes involved, most involved first (0-based mesh node indices).
+    sets : tuple of str
+        Mesh sets holding any of those nodes.
+    """
+
+    message: str
+    extra_modes: int
+    nodes: np.ndarray
+    sets: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class FEModes:
+    """Natural modes of an FE model.
+
+    Attributes
+    ----------
+    frequencies_hz : (k,) float [Hz]
+        Ascending, zero modes included (as ~0).
+    eigenvalues : (k,) float [rad^2/s^2]
+    shapes : (ndof_total, k) float
+        Mass-normalised, on the full DOF numbering (rigid-link slaves filled in,
+        zeros on supported DOFs).
+    zero_modes : int
+        Modes below the zero tolerance.
+    expected_zero_modes : int
+        6 for a free model, 0 for a model on supports or mounts.
+    reference_m : (3,) float [m]
+        Centroid: the reference point of the rigid-body directions.
+    participation : (k, 6) float
+        ``phi_i^T M r_j`` (mass-normalised modes) for ``[x, y, z, rx, ry, rz]``.
+    effective_mass : (k, 6) float [kg, kg m^2]
+    effective_mass_pct : (k, 6) float [%]
+        Of the total mass (translations) or of the inertia about the axis
+        through the centroid (rotations).
+    rigid_totals : (6,) float [kg, kg m^2]
+        ``diag(R^T M R)``: the 100 % of each direction.
+    ndof : int
+        Unknowns of the eigenproblem (after rigid links and supports).
+    ndof_total : int
+        Six per node.
+    mechanism : Mechanism or None
+        Set when the zero-mode count or the connectivity is wrong.
+    """
+
+    frequencies_hz: np.ndarray
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    zero_modes: int
+    expected_zero_modes: int
+    reference_m: np.ndarray
+    participation: np.ndarray
+    effective_mass: np.ndarray
+    effective_mass_pct: np.ndarray
+    rigid_totals: np.ndarray
+    ndof: int
+    ndof_total: int
+    mechanism: Mechanism | None
+
+
+def modal_analysis(
+    model: FEModel,
+    count: int | None = None,
+    *,
+    system: FESystem | None = None,
+    strict: bool = True,
+) -> FEModes:
+    """Lowest natural modes of ``model`` with participation and zero-mode checks.
+
+    Parameters
+    ----------
+    model : FEModel
+    count : int, optional
+        Modes wanted (default ``[modes] count``).
+    system : FESystem, optional
+        Already assembled matrices of ``model``.
+    strict : bool
+        Raise on a mechanism instead of returning it in ``FEModes.mechanism``.
+
+    Raises
+    ------
+    ModelError
+        With ``strict``, when the model has unexpected zero modes or unconnected
+        parts (naming the nodes and sets).
+    """
+    system = system or build_system(model)
+    count = int(count or model.modes.count)
+    expected = 0 if system.grounded else 6
+    mechanism = connectivity_mechanism(model, system)
+    if mechanism is not None and strict:
+        raise ModelError(mechanism.message)
+    red = system.reduction
+    K_r, M_r, fixed = system.reduced()
+    wanted = max(count, expected + 1)
+    res = solve_modes(K_r, M_r, wanted, fixed=fixed, zero_tol_hz=model.modes.zero_tolerance_hz)
+    shapes = np.asarray(red.expand(res.shapes))
+    if mechanism is None and res.zero_modes > expected:
+        mechanism = _zero_mode_mechanism(model, system, shapes[:, : res.zero_modes], expected)
+        if strict:
+            raise ModelError(mechanism.message)
+    centroid = mass_properties(system.M, system.coords).centroid_m
+    R = rigid_body_vectors(system.coords, centroid)
+    k = min(count, len(res.frequencies_hz))
+    _, eff = participation(shapes[:, :k], system.M, R)
+    gamma = np.asarray(system.M @ shapes[:, :k]).T @ R
+    totals = np.einsum("ij,ij->j", R, np.asarray(system.M @ R))
+    pct = 100.0 * eff / np.where(totals > 0, totals, 1.0)
+    return FEModes(res.frequencies_hz[:k], res.eigenvalues[:k], shapes[:, :k],
+                   int(np.sum(res.frequencies_hz[:k] < model.modes.zero_tolerance_hz)),
+                   expected, centroid, gamma, eff, pct, totals, red.n_free, system.ndof,
+                   mechanism)
+
+
+def node_graph(model: FEModel) -> sp.csr_matrix:
+    """Node adjacency through shells, beams and rigid links, (n, n) sparse."""
+    pairs = []
+    for s in model.shells:
+        for conn in (s.quads, s.trias):
+            pairs += [conn[:, [0, j]] for j in range(1, conn.shape[1])]
+    pairs += [b.lines for b in model.beams]
+    for link in model.rigid_links:
+        pairs.append(np.column_stack([np.full(len(link.nodes), link.reference), link.nodes]))
+    edges = np.concatenate(pairs) if pairs else np.empty((0, 2), dtype=int)
+    n = model.n_nodes
+    return sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+
+
+def connectivity_mechanism(model: FEModel, system: FESystem) -> Mechanism | None:
+    """Parts of the model that float: more than one part in a free model, or a
+    part with no support or mount in a grounded one."""
+    n_parts, label = connected_components(node_graph(model), directed=False)
+    if n_parts == 1:
+        return None
+    grounded = np.zeros(n_parts, dtype=bool)
+    for m in model.mounts:
+        grounded[label[m.node]] = True
+    for s in model.supports:
+        grounded[label[s.nodes]] = True
+    if system.grounded:
+        floating = np.flatnonzero(~grounded)
+    else:  # free model: every part but the largest floats relative to it
+        floating = np.argsort(np.bincount(label))[::-1][1:]
+    if len(floating) == 0:
+        return None
+    nodes = np.flatnonzero(np.isin(label, floating))
+    sets = _sets_of(model, nodes)
+    kind = "unconnected to the rest" if not system.grounded else "with no support or mount"
+    message = (f"{model.mesh.source}: the model has {n_parts} separate parts; "
+               f"{len(floating)} part(s) {kind} ({len(nodes)} nodes: "
+               f"{_list(nodes)}; sets {', '.join(map(repr, sets)) or 'none'}) would give "
+               f"{6 * len(floating)} extra zero-frequency modes")
+    return Mechanism(message, 0, nodes, sets)
+
+
+def _zero_mode_mechanism(model: FEModel, system: FESystem, zero_shapes: np.ndarray,
+                         expected: int) -> Mechanism:
+    if expected:
+        R = rigid_body_vectors(system.coords, np.zeros(3))
+        report = mechanism_report(zero_shapes, system.M, R)
+        nodes = report.nodes
+    else:
+        share = np.abs(zero_shapes * np.asarray(system.M @ zero_shapes)).sum(axis=1)
+        share = share.reshape(-1, 6).sum(axis=1)
+        nodes = np.argsort(share)[::-1][:10]
+    sets = _sets_of(model, nodes)
+    found = zero_shapes.shape[1]
+    state = "free" if not expected == 0 else "supported or mounted"
+    message = (f"{model.mesh.source}: the {state} model has {found} zero-frequency modes, "
+               f"expected {expected}: a mechanism or a missing restraint; nodes most "
+               f"involved: {_list(nodes)}; sets {', '.join(map(repr, sets)) or 'none'}")
+    return Mechanism(message, found - expected, np.asarray(nodes), sets)
+
+
+def _sets_of(model: FEModel, nodes: np.ndarray) -> tuple[str, ...]:
+    mesh = model.mesh
+    return tuple(n for n in mesh.set_names if np.isin(mesh.set_nodes(n), nodes).any())
+
+
+def _list(nodes: np.ndarray, limit: int = 10) -> str:
+    shown = ", ".join(str(int(n)) for n in nodes[:limit])
+    return shown + (f" and {len(nodes) - limit} more" if len(nodes) > limit else "")

@@ -1,0 +1,142 @@
+"""Model-file items placed on nodes: point and surface masses, mounts, rigid links, supports."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+from cabdyn.schema import Table
+from fem.dofs import DOF_NAMES
+from fem.model import MountAttachment, PointMass, RigidLink, Support
+from fem.placement import Locator
+from lumped.loader import parse_mounts
+
+#: Relative tolerance of the symmetry and triangle-inequality checks of inertia tensors.
+RTOL = 1e-6
+
+
+def check_inertia_psd(inertia: np.ndarray, t: Table, key: str) -> None:
+    """Reject a tensor that is not symmetric positive semi-definite or breaks I3 <= I1 + I2."""
+    scale = float(np.abs(inertia).max())
+    if scale == 0.0:
+        return
+    if np.abs(inertia - inertia.T).max() > RTOL * scale:
+        raise t.error(key, "expected a symmetric tensor")
+    p = np.linalg.eigvalsh(inertia)
+    if p[0] < -RTOL * scale or p[2] > (p[0] + p[1]) * (1.0 + RTOL) + RTOL * scale:
+        raise t.error(key, f"principal moments {np.round(p, 6).tolist()} are not those of a "
+                           "real mass distribution (>= 0 and I3 <= I1 + I2)")
+
+
+def parse_point_masses(tables: Iterable[Table], loc: Locator,
+                       claimed: np.ndarray) -> tuple[PointMass, ...]:
+    """The ``[[point_masses]]`` entries: on the node nearest ``position`` or shared by ``set``."""
+    out = []
+    for t in tables:
+        name = t.string("name", t.path)
+        mass = t.number("mass", positive=True)
+        inertia = t.array("inertia", (3, 3), np.zeros((3, 3)).tolist())
+        check_inertia_psd(inertia, t, "inertia")
+        if ("position" in t) == ("set" in t):
+            raise t.error(None, "expected exactly one of 'position' or 'set'")
+        if "position" in t:
+            position = t.array("position", (3,))
+            node = loc.node_at(t, "position", position)
+            out.append(PointMass(name, mass, inertia, np.array([node]), position))
+        else:
+            _, nodes = loc.set_nodes(t, claimed)
+            out.append(PointMass(name, mass, inertia, nodes, None))
+        t.done()
+    return tuple(out)
+
+
+def parse_surface_masses(tables: Iterable[Table], loc: Locator, claimed: np.ndarray,
+                         base_dir: Path, links: tuple[RigidLink, ...]
+                         ) -> tuple[tuple[PointMass, ...], tuple[RigidLink, ...]]:
+    """The ``[[surface_masses]]``: closed surfaces made rigid bodies, rigidly attached.
+
+    Returns the rigid bodies as point masses at their centroids and the rigid
+    links that tie them to the nodes of their ``set``.
+    """
+    from fem.surface_mass import surface_mass_properties
+
+    masses, new_links = [], []
+    for t in tables:
+        name = t.string("name", t.path)
+        file = t.string("file")
+        density = t.number("density", positive=True) if "density" in t else None
+        mass = t.number("mass", positive=True) if "mass" in t else None
+        if (density is None) == (mass is None):
+            raise t.error(None, "expected exactly one of 'density' or 'mass'")
+        scale = t.number("scale", 1.0, positive=True)
+        try:
+            m, centroid, inertia = surface_mass_properties(base_dir / file, density, mass, scale)
+        except ModelError as exc:
+            raise t.error("file", str(exc)) from None
+        if "set" in t:
+            set_name, nodes = loc.set_nodes(t, claimed)
+            ref = int(nodes[np.argmin(np.linalg.norm(loc.mesh.points[nodes] - centroid, axis=1))])
+            if len(nodes) > 1:
+                new_links.append(RigidLink(f"{name} ({set_name})", ref, nodes[nodes != ref]))
+        else:
+            ref, _ = loc.nearest(centroid)
+        t.done()
+        masses.append(PointMass(name, m, inertia, np.array([ref]), centroid))
+    _check_disjoint(links + tuple(new_links))
+    return tuple(masses), tuple(new_links)
+
+
+def parse_rigid_links(tables: Iterable[Table], loc: Locator,
+                      claimed: np.ndarray) -> tuple[RigidLink, ...]:
+    """The ``[[rigid_links]]``: a set tied rigidly to a reference node."""
+    links = []
+    for t in tables:
+        name, nodes = loc.set_nodes(t, claimed)
+        if "reference" in t:
+            ref = loc.node_at(t, "reference", t.array("reference", (3,)))
+        else:
+            pts = loc.mesh.points[nodes]
+            ref = int(nodes[np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1))])
+        t.done()
+        slaves = nodes[nodes != ref]
+        if len(slaves) == 0:
+            raise t.error("set", f"set {name!r} has no node besides the reference {ref}")
+        links.append(RigidLink(name, ref, slaves))
+    _check_disjoint(tuple(links))
+    return tuple(links)
+
+
+def _check_disjoint(links: tuple[RigidLink, ...]) -> None:
+    owner: dict[int, str] = {}
+    for link in links:
+        for n in np.concatenate([[link.reference], link.nodes]).tolist():
+            if n in owner and owner[n] != link.name:
+                raise ModelError(f"rigid links {owner[n]!r} and {link.name!r} share node {n}; "
+                                 "expected disjoint sets (merge them into one set)")
+            owner[n] = link.name
+
+
+def parse_mounts_fe(tables: Iterable[Table], loc: Locator) -> tuple[MountAttachment, ...]:
+    """The ``[[mounts]]`` (lumped-model keys), each on the node nearest its position."""
+    tables = list(tables)
+    mounts = parse_mounts(tables)
+    return tuple(MountAttachment(m, loc.node_at(t, "position", m.position))
+                 for t, m in zip(tables, mounts))
+
+
+def parse_supports(tables: Iterable[Table], loc: Locator,
+                   claimed: np.ndarray) -> tuple[Support, ...]:
+    """The ``[[supports]]``: fixed DOFs (default all six) of the nodes of a set."""
+    out = []
+    for t in tables:
+        name, nodes = loc.set_nodes(t, claimed)
+        names = t.raw("dofs", list(DOF_NAMES))
+        if not isinstance(names, list) or not names or any(n not in DOF_NAMES for n in names):
+            raise t.error("dofs", f"expected a non-empty list of {', '.join(DOF_NAMES)}, "
+                                  f"found {names!r}")
+        t.done()
+        out.append(Support(name, nodes, tuple(sorted({DOF_NAMES.index(n) for n in names}))))
+    return tuple(out)

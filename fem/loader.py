@@ -1,0 +1,286 @@
+"""Reading and validating finite-element model files (TOML plus a meshio mesh).
+
+The layout (every key is checked; unknown keys are errors; see
+``docs/model-file-fem.md``)::
+
+    [mesh]              # file, tolerance?
+    [axes]              # optional labels, as in the lumped model
+    [materials.NAME]    # youngs_modulus, poisson_ratio, density, shear_modulus?
+    [[shells]]          # set, material, thickness, mass_matrix?
+    [[beams]]           # set, material, section, orientation
+    [[point_masses]]    # name?, mass, position | set, inertia?
+    [[surface_masses]]  # name?, file, density | mass, set?, scale?
+    [[mounts]]          # as in the lumped model: grounded spring-dampers
+    [[points]]          # response points, as in the lumped model
+    [[rigid_links]]     # set, reference?
+    [[supports]]        # set, dofs?
+    [modes]             # count?, zero_tolerance_hz?
+
+Every mesh cell must be claimed by a shell or beam property or by an item that
+uses its set to select nodes (supports, rigid links, point and surface masses).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+from cabdyn.schema import Table, load_toml
+from fem.attachments import (
+    parse_mounts_fe,
+    parse_point_masses,
+    parse_rigid_links,
+    parse_supports,
+    parse_surface_masses,
+)
+from fem.mesh import Mesh, read_mesh
+from fem.model import BeamProperty, FEModel, Material, ModeSettings, ShellProperty
+from fem.placement import Locator, default_tolerance, missing_set_message
+from lumped.loader import parse_axes, parse_points
+
+#: Shortest admissible beam as a fraction of the bounding-box diagonal.
+MIN_BEAM_LENGTH = 1e-9
+#: Largest |sin| between a beam axis and its orientation vector that counts as parallel.
+PARALLEL_SIN = 1e-6
+
+
+def load_fe_model(path: str | Path) -> FEModel:
+    """Read and validate an FE model file and its mesh.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML model file; its ``[mesh] file`` is relative to it.
+
+    Returns
+    -------
+    FEModel
+
+    Raises
+    ------
+    ModelError
+        Naming the file, key path, set, node or cell at fault.
+    """
+    path = Path(path)
+    return model_from_dict(load_toml(path), source=str(path), base_dir=path.parent, path=path)
+
+
+def model_from_dict(
+    data: dict[str, Any], source: str = "", base_dir: Path = Path("."), path: Path | None = None
+) -> FEModel:
+    """Build a validated :class:`FEModel` from parsed TOML data (see :func:`load_fe_model`)."""
+    root = Table(data, "", source)
+    mesh, tolerance = _parse_mesh(root.table("mesh"), base_dir)
+    loc = Locator(mesh, tolerance)
+    axes = parse_axes(root.table("axes", required=False))
+    materials = parse_materials(root.table("materials", required=False))
+    claimed = np.zeros(mesh.n_cells, dtype=bool)
+    shells = tuple(_parse_shell(t, mesh, materials, claimed) for t in root.tables("shells"))
+    beams = tuple(_parse_beam(t, mesh, materials, claimed) for t in root.tables("beams"))
+    masses = parse_point_masses(root.tables("point_masses"), loc, claimed)
+    links = parse_rigid_links(root.tables("rigid_links"), loc, claimed)
+    surface, extra_links = parse_surface_masses(root.tables("surface_masses"), loc, claimed,
+                                                base_dir, links)
+    mounts = parse_mounts_fe(root.tables("mounts"), loc)
+    supports = parse_supports(root.tables("supports"), loc, claimed)
+    points = parse_points(root.tables("points"))
+    modes = _parse_modes(root.table("modes", required=False))
+    root.done()
+    _check_claimed(mesh, claimed)
+    model = FEModel(mesh, materials, shells, beams, masses + surface, mounts,
+                    links + extra_links, supports, points, axes, modes, tolerance, path)
+    _check_connected(model)
+    return model
+
+
+def _parse_mesh(t: Table, base_dir: Path) -> tuple[Mesh, float]:
+    file = t.string("file")
+    tolerance = t.number("tolerance", positive=True) if "tolerance" in t else None
+    t.done()
+    mesh = read_mesh(base_dir / file)
+    return mesh, default_tolerance(mesh.points) if tolerance is None else tolerance
+
+
+def parse_materials(t: Table | None) -> dict[str, Material]:
+    """The ``[materials.NAME]`` tables."""
+    if t is None:
+        return {}
+    out = {}
+    for name in list(t.data):
+        m = t.table(name)
+        E = m.number("youngs_modulus", positive=True)
+        nu = m.number("poisson_ratio")
+        if not -1.0 < nu < 0.5:
+            raise m.error("poisson_ratio", f"expected -1 < nu < 0.5, found {nu}")
+        rho = m.number("density", nonnegative=True)
+        G = m.number("shear_modulus", E / (2.0 * (1.0 + nu)), positive=True)
+        m.done()
+        out[name] = Material(name, E, nu, rho, G)
+    t.done()
+    return out
+
+
+def _material(t: Table, materials: dict[str, Material]) -> Material:
+    name = t.string("material")
+    if name not in materials:
+        known = ", ".join(repr(n) for n in materials) or "none"
+        raise t.error("material", f"unknown material {name!r}; [materials] defines {known}")
+    return materials[name]
+
+
+def _claim_cells(t: Table, mesh: Mesh, claimed: np.ndarray, allowed: tuple[str, ...],
+                 exclusive: bool = True) -> tuple[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """Cells of the cell set ``t.set``, split by type; marks them claimed."""
+    name = t.string("set")
+    if name not in mesh.cell_sets:
+        if name in mesh.node_sets:
+            raise t.error("set", f"{name!r} is a node set; expected a set of cells")
+        raise t.error("set", missing_set_message(mesh, name))
+    ids = mesh.cell_sets[name]
+    if len(ids) == 0:
+        raise t.error("set", f"set {name!r} has no cells")
+    by_type = mesh.cells_of(ids)
+    for kind, (cells, _) in by_type.items():
+        if kind not in allowed:
+            raise t.error("set", f"set {name!r} holds {kind} cells (cell {cells[0]}); "
+                                 f"expected only {', '.join(allowed)} cells")
+    if exclusive:
+        twice = ids[claimed[ids]]
+        if len(twice):
+            raise t.error("set", f"cell {twice[0]} of set {name!r} already belongs to another "
+                                 "shell or beam property")
+        claimed[ids] = True
+    return name, by_type
+
+
+def _parse_shell(t: Table, mesh: Mesh, materials: dict[str, Material],
+                 claimed: np.ndarray) -> ShellProperty:
+    name, by_type = _claim_cells(t, mesh, claimed, ("quad", "triangle"))
+    material = _material(t, materials)
+    thickness = t.number("thickness", positive=True)
+    lumped = t.string("mass_matrix", "consistent", choices=("consistent", "lumped")) == "lumped"
+    t.done()
+    q_ids, quads = by_type.get("quad", (np.empty(0, int), np.empty((0, 4), int)))
+    t_ids, trias = by_type.get("triangle", (np.empty(0, int), np.empty((0, 3), int)))
+    _check_shells(t, mesh, quads, q_ids)
+    _check_shells(t, mesh, trias, t_ids)
+    return ShellProperty(name, material, thickness, lumped, quads, trias, q_ids, t_ids)
+
+
+def _check_shells(t: Table, mesh: Mesh, conn: np.ndarray, ids: np.ndarray) -> None:
+    if len(conn) == 0:
+        return
+    from fem.elements.shell import check_shell_geometry
+
+    try:
+        check_shell_geometry(mesh.points[conn], ids)
+    except ModelError as exc:
+        raise t.error("set", f"{exc}") from None
+
+
+def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
+                claimed: np.ndarray) -> BeamProperty:
+    name, by_type = _claim_cells(t, mesh, claimed, ("line",))
+    material = _material(t, materials)
+    section = parse_section(t.table("section"))
+    orientation = t.array("orientation", (3,))
+    t.done()
+    ids, lines = by_type["line"]
+    xyz = mesh.points[lines]
+    axis = xyz[:, 1] - xyz[:, 0]
+    length = np.linalg.norm(axis, axis=1)
+    scale = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+    short = np.flatnonzero(length <= MIN_BEAM_LENGTH * scale)
+    if len(short):
+        e = short[0]
+        raise t.error("set", f"beam cell {ids[e]} of set {name!r} has zero length "
+                             f"(nodes {lines[e, 0]} and {lines[e, 1]})")
+    norm = np.linalg.norm(orientation)
+    if norm == 0.0:
+        raise t.error("orientation", "expected a non-zero vector")
+    sin = np.linalg.norm(np.cross(axis / length[:, None], orientation / norm), axis=1)
+    par = np.flatnonzero(sin <= PARALLEL_SIN)
+    if len(par):
+        e = par[0]
+        raise t.error("orientation", f"orientation is parallel to beam cell {ids[e]} of set "
+                                     f"{name!r} (nodes {lines[e, 0]}-{lines[e, 1]}); expected a "
+                                     "vector not along any beam axis")
+    return BeamProperty(name, material, section, orientation / norm, lines, ids)
+
+
+_SHAPES: dict[str, tuple[str, ...]] = {
+    "rectangle": ("width", "height"),
+    "box": ("width", "height", "wall"),
+    "round_tube": ("diameter", "wall"),
+    "circle": ("diameter",),
+    "i": ("width", "height", "web", "flange"),
+}
+
+
+def parse_section(t: Table) -> Any:
+    """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``."""
+    from fem import sections
+
+    if "shape" in t:
+        shape = t.string("shape", choices=tuple(_SHAPES))
+        sizes = {k: t.number(k, positive=True) for k in _SHAPES[shape]}
+        t.done()
+        try:
+            return sections.from_shape(shape, **sizes)
+        except ValueError as exc:
+            raise t.error(None, f"invalid {shape} section ({exc})") from None
+    values = {k: t.number(k, positive=True) for k in ("area", "iy", "iz", "j")}
+    for k in ("shear_area_y", "shear_area_z"):
+        if k in t:
+            values[k] = t.number(k, positive=True)
+    t.done()
+    return sections.Section(**values)
+
+
+def _parse_modes(t: Table | None) -> ModeSettings:
+    if t is None:
+        return ModeSettings()
+    default = ModeSettings()
+    count = t.integer("count", default.count, minimum=1)
+    tol = t.number("zero_tolerance_hz", default.zero_tolerance_hz, positive=True)
+    t.done()
+    return ModeSettings(count, tol)
+
+
+def _check_claimed(mesh: Mesh, claimed: np.ndarray) -> None:
+    free = np.flatnonzero(~claimed)
+    if len(free) == 0:
+        return
+    types = mesh.cell_types()
+    sets = [n for n, ids in mesh.cell_sets.items() if np.isin(free, ids).any()]
+    where = f" (in set(s) {', '.join(repr(s) for s in sets)})" if sets else " (in no set)"
+    shown = ", ".join(f"{c} ({types[c]})" for c in free[:5])
+    more = f" and {len(free) - 5} more" if len(free) > 5 else ""
+    raise ModelError(f"{mesh.source}: {len(free)} cell(s) claimed by no shell, beam or "
+                     f"support{where}: {shown}{more}")
+
+
+def _check_connected(model: FEModel) -> None:
+    """Every node must belong to an element, a mount or a rigid link (or be fully fixed)."""
+    used = np.zeros(model.n_nodes, dtype=bool)
+    for s in model.shells:
+        used[s.quads.ravel()] = used[s.trias.ravel()] = True
+    for b in model.beams:
+        used[b.lines.ravel()] = True
+    for m in model.mounts:
+        used[m.node] = True
+    for link in model.rigid_links:
+        used[link.nodes] = used[link.reference] = True
+    for s in model.supports:
+        if len(set(s.dofs)) == 6:
+            used[s.nodes] = True
+    loose = np.flatnonzero(~used)
+    if len(loose):
+        pts = model.mesh.points
+        shown = ", ".join(f"{n} at [{', '.join(f'{v:.4g}' for v in pts[n])}]" for n in loose[:5])
+        more = f" and {len(loose) - 5} more" if len(loose) > 5 else ""
+        raise ModelError(f"{model.mesh.source}: {len(loose)} node(s) not connected to any "
+                         f"element, mount or rigid link: {shown}{more}")

@@ -1,0 +1,148 @@
+"""Mass properties of an FE model, exactly from its assembled mass matrix.
+
+With ``R`` the 6 rigid-body vectors about a reference point ``a``
+(:func:`fem.rigid.rigid_body_vectors`), ``M_r = R^T M R`` is the rigid-body
+mass matrix of the structure::
+
+    M_r = [[m I,       -m skew(d)],
+           [m skew(d),  I_a      ]]      d = c - a
+
+which gives the mass ``m``, the centroid ``c`` and the inertia tensor ``I_a``
+about ``a`` (rotary inertia of shells, beams and point masses included, as
+the mass matrix holds it); the parallel-axis theorem moves it to the
+centroid: ``I_c = I_a - m (|d|^2 I - d d^T)``.
+
+References
+----------
+.. [1] Craig, R. R., Kurdila, A. J., *Fundamentals of Structural Dynamics*,
+   2nd ed., Wiley, 2006, sec. 10.4 (rigid-body mass matrix).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from fem.rigid import rigid_body_vectors
+
+
+@dataclass(frozen=True, eq=False)
+class MassProperties:
+    """Mass, centroid and inertia of a structure (or of one of its sets).
+
+    Attributes
+    ----------
+    mass_kg : float [kg]
+    centroid_m : (3,) float [m]
+    inertia_kgm2 : (3, 3) float [kg m^2]
+        Inertia tensor about the centroid in global axes (off-diagonal entries
+        are ``-int x y dm``).
+    principal_moments_kgm2 : (3,) float [kg m^2]
+        Ascending.
+    principal_axes : (3, 3) float
+        Rows are the principal axes (right-handed), in the order of the moments.
+    by_set : dict of str to MassProperties
+        The same for each contributor (shell or beam set, point mass, ...).
+    """
+
+    mass_kg: float
+    centroid_m: np.ndarray
+    inertia_kgm2: np.ndarray
+    principal_moments_kgm2: np.ndarray
+    principal_axes: np.ndarray
+    by_set: dict[str, MassProperties] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain data for JSON (``by_set`` entries without their own breakdown)."""
+        out = {
+            "mass_kg": self.mass_kg,
+            "centroid_m": self.centroid_m.tolist(),
+            "inertia_kgm2": self.inertia_kgm2.tolist(),
+            "principal_moments_kgm2": self.principal_moments_kgm2.tolist(),
+            "principal_axes": self.principal_axes.tolist(),
+        }
+        if self.by_set:
+            out["by_set"] = {k: v.to_dict() for k, v in self.by_set.items()}
+        return out
+
+
+def rigid_mass_matrix(M: sp.spmatrix, coords: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``R^T M R`` (6, 6) for the rigid-body vectors about ``reference``."""
+    R = rigid_body_vectors(coords, reference)
+    return R.T @ np.asarray(M @ R)
+
+
+def mass_properties(
+    M: sp.spmatrix,
+    coords: np.ndarray,
+    parts: Mapping[str, sp.spmatrix] | None = None,
+) -> MassProperties:
+    """Mass properties from a mass matrix (and its parts).
+
+    Parameters
+    ----------
+    M : (6 n, 6 n) sparse
+        Assembled mass matrix, DOF ``6 * node + k``.
+    coords : (n, 3) float [m]
+    parts : dict of str to (6 n, 6 n) sparse, optional
+        Mass matrices of the contributors, for ``by_set``.
+
+    Returns
+    -------
+    MassProperties
+    """
+    coords = np.asarray(coords, dtype=float)
+    reference = 0.5 * (coords.min(axis=0) + coords.max(axis=0))  # limits cancellation
+    by_set = {k: _from_rigid(rigid_mass_matrix(P, coords, reference), reference)
+              for k, P in (parts or {}).items()}
+    whole = _from_rigid(rigid_mass_matrix(M, coords, reference), reference)
+    return MassProperties(whole.mass_kg, whole.centroid_m, whole.inertia_kgm2,
+                          whole.principal_moments_kgm2, whole.principal_axes, by_set)
+
+
+def _from_rigid(Mr: np.ndarray, reference: np.ndarray) -> MassProperties:
+    m = float(np.trace(Mr[:3, :3]) / 3.0)
+    if m <= 0.0:
+        nan = np.full(3, np.nan)
+        return MassProperties(m, nan, np.zeros((3, 3)), np.zeros(3), np.eye(3))
+    S = 0.5 * (Mr[3:, :3] - Mr[:3, 3:])  # m skew(d), both blocks averaged
+    d = np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / (2.0 * m)
+    I_a = 0.5 * (Mr[3:, 3:] + Mr[3:, 3:].T)
+    I_c = I_a - m * (d @ d * np.eye(3) - np.outer(d, d))
+    moments, axes = principal(I_c)
+    return MassProperties(m, reference + d, I_c, moments, axes)
+
+
+def principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (ascending) and axes (rows, right-handed, largest entry positive)."""
+    moments, vectors = np.linalg.eigh(inertia)
+    axes = vectors.T.copy()
+    for row in axes:
+        if row[np.argmax(np.abs(row))] < 0.0:
+            row *= -1.0
+    if np.linalg.det(axes) < 0.0:
+        axes[2] *= -1.0
+    return moments, axes
+
+
+def analytic_masses(model) -> dict[str, float]:
+    """Mass of each contributor from the element formulas, independently of ``M``.
+
+    Shells ``rho t area``, beams ``rho A L``, point and surface masses their mass.
+    """
+    from fem.elements.shell import shell_area
+
+    pts = model.coords
+    out: dict[str, float] = {}
+    for s in model.shells:
+        area = sum(float(shell_area(pts[c]).sum()) for c in (s.quads, s.trias) if len(c))
+        out[s.set] = out.get(s.set, 0.0) + s.material.density * s.thickness * area
+    for b in model.beams:
+        length = np.linalg.norm(pts[b.lines[:, 1]] - pts[b.lines[:, 0]], axis=1).sum()
+        out[b.set] = out.get(b.set, 0.0) + b.material.density * float(b.section.area) * length
+    for pm in model.point_masses:
+        out[pm.name] = out.get(pm.name, 0.0) + pm.mass
+    return out

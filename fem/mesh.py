@@ -1,0 +1,217 @@
+"""Reading a mesh with its named sets (any meshio format).
+
+Cells of every block are numbered globally in block order (block 0 first), so a
+cell is named by one integer, its *cell index*.  Named sets come from:
+
+- Gmsh physical groups: ``field_data[name] = [tag, dim]`` together with the cell
+  data ``"gmsh:physical"`` (both ``.msh`` 2.2 and 4.1);
+- meshio ``cell_sets`` (Abaqus ``*ELSET``, Gmsh 4.1, ...) and ``point_sets``
+  (Abaqus ``*NSET``).
+
+Nodes referenced by no cell (geometry points left by some mesh generators) are
+removed and their number kept in :attr:`Mesh.dropped_nodes`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.errors import ModelError
+
+#: Topological dimension of the meshio cell types cabdyn knows by name.
+CELL_DIM: dict[str, int] = {
+    "vertex": 0, "line": 1, "line3": 1, "triangle": 2, "triangle6": 2, "quad": 2, "quad8": 2,
+    "quad9": 2, "tetra": 3, "tetra10": 3, "hexahedron": 3, "hexahedron20": 3, "wedge": 3,
+    "pyramid": 3,
+}
+
+
+@dataclass(frozen=True)
+class CellBlock:
+    """Cells of one type.
+
+    Attributes
+    ----------
+    type : str
+        meshio cell type (``"quad"``, ``"triangle"``, ``"line"``, ``"vertex"``, ...).
+    conn : (n, k) int
+        Node indices of each cell.
+    first : int
+        Global cell index of the block's first cell.
+    """
+
+    type: str
+    conn: np.ndarray
+    first: int
+
+    @property
+    def indices(self) -> np.ndarray:
+        """Global cell indices of the block, (n,) int."""
+        return np.arange(self.first, self.first + len(self.conn))
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A mesh with named cell and node sets.
+
+    Attributes
+    ----------
+    points : (n_nodes, 3) float [m]
+        Node coordinates (2D meshes are padded with z = 0).
+    blocks : tuple of CellBlock
+        The cells, block by block; global cell indices run over the blocks in order.
+    cell_sets : dict of str to (m,) int
+        Global cell indices of each named cell set (sorted).
+    node_sets : dict of str to (m,) int
+        Node indices of each named node set (sorted).
+    source : str
+        The mesh file name, used in messages.
+    dropped_nodes : int
+        Nodes of the file referenced by no cell (removed).
+    """
+
+    points: np.ndarray
+    blocks: tuple[CellBlock, ...]
+    cell_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    node_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    source: str = ""
+    dropped_nodes: int = 0
+
+    @property
+    def n_cells(self) -> int:
+        """Total number of cells over all blocks."""
+        return sum(len(b.conn) for b in self.blocks)
+
+    @property
+    def set_names(self) -> list[str]:
+        """Every set name, cell sets and node sets."""
+        return sorted(set(self.cell_sets) | set(self.node_sets))
+
+    def cell_types(self) -> np.ndarray:
+        """The block type of every cell, (n_cells,) object array of str."""
+        return np.concatenate(
+            [np.full(len(b.conn), b.type, dtype=object) for b in self.blocks]
+            or [np.empty(0, dtype=object)]
+        )
+
+    def cells_of(self, indices: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Split global cell ``indices`` by block type.
+
+        Returns
+        -------
+        dict of type to (cell indices (m,), connectivity (m, k))
+        """
+        out: dict[str, tuple[list, list]] = {}
+        indices = np.asarray(indices, dtype=int)
+        for b in self.blocks:
+            local = indices[(indices >= b.first) & (indices < b.first + len(b.conn))] - b.first
+            if len(local):
+                ids, conns = out.setdefault(b.type, ([], []))
+                ids.append(local + b.first)
+                conns.append(b.conn[local])
+        return {t: (np.concatenate(i), np.concatenate(c)) for t, (i, c) in out.items()}
+
+    def set_nodes(self, name: str) -> np.ndarray:
+        """Sorted node indices of set ``name`` (cells' nodes for a cell set)."""
+        nodes = []
+        if name in self.node_sets:
+            nodes.append(self.node_sets[name])
+        if name in self.cell_sets:
+            nodes.extend(c.ravel() for _, c in self.cells_of(self.cell_sets[name]).values())
+        if not nodes:
+            raise KeyError(name)
+        return np.unique(np.concatenate(nodes)).astype(int)
+
+
+def read_mesh(path: str | Path) -> Mesh:
+    """Read a mesh file with meshio and collect its named sets.
+
+    Parameters
+    ----------
+    path : str or Path
+        Any meshio-readable file (``.msh``, ``.inp``, ``.vtu``, ...).
+
+    Raises
+    ------
+    ModelError
+        The file is missing, cannot be read (meshio's own errors and its
+        ``sys.exit`` are caught) or holds no cells.
+    """
+    import meshio
+
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: mesh file not found")
+    chatter = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(chatter):
+            raw = meshio.read(path)
+    except (SystemExit, Exception) as exc:  # meshio exits or raises anything on bad input
+        detail = str(exc) if not isinstance(exc, SystemExit) else chatter.getvalue().strip()
+        detail = " ".join(detail.split())[:300] or type(exc).__name__
+        raise ModelError(f"{path}: cannot read the mesh file ({detail})") from None
+    return _from_meshio(raw, str(path))
+
+
+def _from_meshio(raw, source: str) -> Mesh:
+    points = np.asarray(raw.points, dtype=float)
+    if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) == 0:
+        raise ModelError(f"{source}: expected nodes with 2 or 3 coordinates, found {points.shape}")
+    if points.shape[1] == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    if not np.all(np.isfinite(points)):
+        raise ModelError(f"{source}: node coordinates contain nan or inf")
+    blocks, first = [], 0
+    for cb in raw.cells:
+        conn = np.asarray(cb.data, dtype=int).reshape(len(cb.data), -1)
+        blocks.append(CellBlock(cb.type, conn, first))
+        first += len(conn)
+    if first == 0:
+        raise ModelError(f"{source}: the mesh has no cells")
+    cell_sets = _gmsh_physical_sets(raw, blocks)
+    for name, per_block in (raw.cell_sets or {}).items():
+        if name.startswith("gmsh:"):
+            continue
+        ids = [np.asarray(ix, dtype=int) + b.first
+               for ix, b in zip(per_block, blocks) if ix is not None and len(ix)]
+        merged = np.concatenate(ids) if ids else np.empty(0, dtype=int)
+        cell_sets[name] = np.union1d(cell_sets.get(name, np.empty(0, dtype=int)), merged)
+    node_sets = {k: np.unique(np.asarray(v, dtype=int)) for k, v in (raw.point_sets or {}).items()}
+    return _compact(points, blocks, cell_sets, node_sets, source)
+
+
+def _gmsh_physical_sets(raw, blocks: list[CellBlock]) -> dict[str, np.ndarray]:
+    tags = raw.cell_data.get("gmsh:physical")
+    if tags is None or not raw.field_data:
+        return {}
+    sets: dict[str, np.ndarray] = {}
+    for name, value in raw.field_data.items():
+        value = np.asarray(value).ravel()
+        if len(value) != 2:
+            continue
+        tag, dim = int(value[0]), int(value[1])
+        ids = [b.indices[np.asarray(t).ravel() == tag]
+               for b, t in zip(blocks, tags) if CELL_DIM.get(b.type, -1) == dim]
+        sets[name] = np.concatenate(ids) if ids else np.empty(0, dtype=int)
+    return sets
+
+
+def _compact(points, blocks, cell_sets, node_sets, source) -> Mesh:
+    used = np.zeros(len(points), dtype=bool)
+    for b in blocks:
+        if b.conn.size and (b.conn.min() < 0 or b.conn.max() >= len(points)):
+            raise ModelError(f"{source}: {b.type} cells refer to nodes that do not exist")
+        used[b.conn.ravel()] = True
+    for name, nodes in node_sets.items():
+        if nodes.size and (nodes.min() < 0 or nodes.max() >= len(points)):
+            raise ModelError(f"{source}: node set {name!r} refers to nodes that do not exist")
+    new = np.cumsum(used) - 1
+    blocks = tuple(CellBlock(b.type, new[b.conn], b.first) for b in blocks)
+    node_sets = {k: new[v[used[v]]] for k, v in node_sets.items()}
+    return Mesh(points[used], blocks, dict(sorted(cell_sets.items())), node_sets, source,
+                int((~used).sum()))

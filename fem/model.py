@@ -1,0 +1,213 @@
+"""The data of a finite-element model, as read and validated by :mod:`fem.loader`.
+
+Plain, immutable data in SI units; node and cell numbers index the
+:class:`fem.mesh.Mesh` (0-based).  Physics lives in :mod:`fem.system`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fem.mesh import Mesh
+from lumped.model import AxisLabels, Mount, Point
+
+
+@dataclass(frozen=True)
+class Material:
+    """An isotropic linear-elastic material.
+
+    Attributes
+    ----------
+    name : str
+    youngs_modulus : float [Pa]
+    poisson_ratio : float
+    density : float [kg/m^3]
+    shear_modulus : float [Pa]
+        ``E / (2 (1 + nu))`` unless given.
+    """
+
+    name: str
+    youngs_modulus: float
+    poisson_ratio: float
+    density: float
+    shear_modulus: float
+
+
+@dataclass(frozen=True, eq=False)
+class ShellProperty:
+    """Shell elements on the 2D cells of one set.
+
+    Attributes
+    ----------
+    set : str
+    material : Material
+    thickness : float [m]
+    lumped_mass : bool
+        Row-sum lumped mass matrix instead of the consistent one.
+    quads, trias : (n, 4) and (m, 3) int
+        Connectivity of the quadrilateral and triangular cells of the set.
+    quad_ids, tria_ids : (n,) and (m,) int
+        Their global cell indices (used in messages).
+    """
+
+    set: str
+    material: Material
+    thickness: float
+    lumped_mass: bool
+    quads: np.ndarray
+    trias: np.ndarray
+    quad_ids: np.ndarray
+    tria_ids: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class BeamProperty:
+    """Beam elements on the line cells of one set.
+
+    Attributes
+    ----------
+    set : str
+    material : Material
+    section : fem.sections.Section
+    orientation : (3,) float
+        A vector in the section's local x-y plane (not parallel to any beam).
+    lines : (n, 2) int
+        Connectivity.
+    line_ids : (n,) int
+        Global cell indices.
+    """
+
+    set: str
+    material: Material
+    section: Any
+    orientation: np.ndarray
+    lines: np.ndarray
+    line_ids: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PointMass:
+    """A rigid mass on one node (at ``position``) or shared by the nodes of a set.
+
+    Attributes
+    ----------
+    name : str
+    mass : float [kg]
+    inertia : (3, 3) float [kg m^2]
+        About ``position`` (single node) or shared equally by the set's nodes.
+    nodes : (k,) int
+        The carrying node (k = 1) or the set's nodes (mass shared equally).
+    position : (3,) float or None [m]
+        The mass's position, rigidly offset from its single node; ``None`` for a
+        set, whose share sits on each node.
+    """
+
+    name: str
+    mass: float
+    inertia: np.ndarray
+    nodes: np.ndarray
+    position: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
+class MountAttachment:
+    """A lumped-model mount acting at its position, rigidly offset from ``node``."""
+
+    mount: Mount
+    node: int
+
+
+@dataclass(frozen=True, eq=False)
+class RigidLink:
+    """Nodes tied rigidly to a reference node (eliminated exactly).
+
+    Attributes
+    ----------
+    name : str
+        The set name (or the item that made the link).
+    reference : int
+        The master node.
+    nodes : (k,) int
+        The slave nodes (the reference excluded).
+    """
+
+    name: str
+    reference: int
+    nodes: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Support:
+    """Fixed DOFs of the nodes of a set.
+
+    Attributes
+    ----------
+    set : str
+    nodes : (k,) int
+    dofs : tuple of int
+        Components 0..5 of ``[ux, uy, uz, rx, ry, rz]``.
+    """
+
+    set: str
+    nodes: np.ndarray
+    dofs: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ModeSettings:
+    """The ``[modes]`` table: how many modes and the zero-frequency threshold."""
+
+    count: int = 12
+    zero_tolerance_hz: float = 1e-2
+
+
+@dataclass(frozen=True, eq=False)
+class FEModel:
+    """A validated finite-element model.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    materials : dict of str to Material
+    shells, beams : tuples of ShellProperty / BeamProperty
+    point_masses : tuple of PointMass
+        Including the rigid bodies of ``[[surface_masses]]``.
+    mounts : tuple of MountAttachment
+    rigid_links : tuple of RigidLink
+    supports : tuple of Support
+    points : tuple of lumped.model.Point
+        Response points (carried through for later analyses).
+    axes : AxisLabels
+    modes : ModeSettings
+    tolerance : float [m]
+        Largest distance from a given position to its node.
+    source : Path or None
+    """
+
+    mesh: Mesh
+    materials: dict[str, Material]
+    shells: tuple[ShellProperty, ...]
+    beams: tuple[BeamProperty, ...]
+    point_masses: tuple[PointMass, ...]
+    mounts: tuple[MountAttachment, ...]
+    rigid_links: tuple[RigidLink, ...]
+    supports: tuple[Support, ...]
+    points: tuple[Point, ...]
+    axes: AxisLabels
+    modes: ModeSettings
+    tolerance: float
+    source: Path | None = None
+
+    @property
+    def coords(self) -> np.ndarray:
+        """Node coordinates, (n_nodes, 3) float [m]."""
+        return self.mesh.points
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes."""
+        return len(self.mesh.points)

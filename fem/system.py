@@ -1,0 +1,148 @@
+"""From a validated :class:`~fem.model.FEModel` to sparse system matrices.
+
+Each contributor (a shell or beam property, a point or surface mass, the
+mounts) is assembled with its own :class:`fem.assembly.Assembler`; the mass
+matrix is kept per contributor too, so mass properties can be broken down by
+set.  Rigid links and supports become a :class:`fem.constraints.Reduction`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from fem.assembly import Assembler
+from fem.constraints import Reduction, build_reduction
+from fem.dofs import NDOF_PER_NODE, element_dofs
+from fem.elements.point_mass import point_mass_matrices
+from fem.elements.spring import grounded_spring_matrices
+from fem.model import BeamProperty, FEModel, PointMass, ShellProperty
+
+
+@dataclass(frozen=True, eq=False)
+class FESystem:
+    """Assembled matrices of an FE model.
+
+    Attributes
+    ----------
+    coords : (n_nodes, 3) float [m]
+    K, M, C : (ndof, ndof) csr_matrix
+        Stiffness [N/m...], mass [kg...] and viscous damping, full DOF numbering
+        ``6 * node + k``, before constraints.
+    H : (ndof, ndof) csr_matrix
+        Hysteretic damping of the mounts: ``sum eta_i K_i`` (complex stiffness
+        ``K + j H``).
+    mass_parts : dict of str to csr_matrix
+        The mass matrix of each contributor (shell or beam set, point mass,
+        surface mass); they sum to ``M``.
+    reduction : Reduction
+        Rigid links (``u = T u_r``) and supports (``reduction.fixed``).
+    grounded : bool
+        True when supports or mounts tie the model to ground.
+    """
+
+    coords: np.ndarray
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    C: sp.csr_matrix
+    H: sp.csr_matrix
+    mass_parts: dict[str, sp.csr_matrix]
+    reduction: Reduction
+    grounded: bool
+
+    @property
+    def ndof(self) -> int:
+        """Total DOFs, six per node."""
+        return self.K.shape[0]
+
+    def reduced(self) -> tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray]:
+        """``T^T K T``, ``T^T M T`` and the fixed mask of the reduced unknowns."""
+        r = self.reduction
+        return r.reduce(self.K), r.reduce(self.M), r.fixed
+
+
+def build_system(model: FEModel) -> FESystem:
+    """Assemble ``K``, ``M``, ``C`` and the constraint reduction of ``model``."""
+    coords = model.coords
+    ndof = NDOF_PER_NODE * len(coords)
+    zero = sp.csr_matrix((ndof, ndof))
+    K, M, C, H = zero, zero, zero, zero
+    parts: dict[str, sp.csr_matrix] = {}
+    for prop in model.shells:
+        for conn, k_e, m_e in _shell_matrices(prop, coords):
+            asm = Assembler(element_dofs(conn), ndof)
+            K = K + asm.matrix(k_e)
+            _add_part(parts, prop.set, asm.matrix(m_e))
+    for prop in model.beams:
+        asm = Assembler(element_dofs(prop.lines), ndof)
+        k_e, m_e = _beam_matrices(prop, coords)
+        K = K + asm.matrix(k_e)
+        _add_part(parts, prop.set, asm.matrix(m_e))
+    for pm in model.point_masses:
+        _add_part(parts, pm.name, _point_mass_matrix(pm, coords, ndof))
+    if model.mounts:
+        Km, Cm, Hm = _mount_matrices(model, ndof)
+        K, C, H = K + Km, C + Cm, H + Hm
+    for part in parts.values():
+        M = M + part
+    reduction = build_reduction(coords, model.rigid_links, model.supports)
+    grounded = bool(model.mounts) or bool(model.supports)
+    return FESystem(coords, sp.csr_matrix(K), sp.csr_matrix(M), sp.csr_matrix(C),
+                    sp.csr_matrix(H), parts, reduction, grounded)
+
+
+def _add_part(parts: dict[str, sp.csr_matrix], name: str, matrix: sp.csr_matrix) -> None:
+    parts[name] = parts[name] + matrix if name in parts else matrix
+
+
+def _shell_matrices(prop: ShellProperty, coords: np.ndarray):
+    from fem.elements import shell
+
+    mat = prop.material
+    for conn, stiff, mass in ((prop.quads, shell.quad_stiffness, shell.quad_mass),
+                              (prop.trias, shell.tri_stiffness, shell.tri_mass)):
+        if len(conn) == 0:
+            continue
+        n = len(conn)
+        xyz = coords[conn]
+        t, E = np.full(n, prop.thickness), np.full(n, mat.youngs_modulus)
+        nu, rho = np.full(n, mat.poisson_ratio), np.full(n, mat.density)
+        yield conn, stiff(xyz, t, E, nu), mass(xyz, t, rho, lumped=prop.lumped_mass)
+
+
+def _beam_matrices(prop: BeamProperty, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from fem.elements import beam
+
+    n = len(prop.lines)
+    xyz = coords[prop.lines]
+    orient = np.broadcast_to(prop.orientation, (n, 3))
+    mat = prop.material
+    k_e = beam.beam_stiffness(xyz, orient, prop.section, np.full(n, mat.youngs_modulus),
+                              np.full(n, mat.shear_modulus))
+    m_e = beam.beam_mass(xyz, orient, prop.section, np.full(n, mat.density))
+    return k_e, m_e
+
+
+def _point_mass_matrix(pm: PointMass, coords: np.ndarray, ndof: int) -> sp.csr_matrix:
+    k = len(pm.nodes)
+    if pm.position is not None:
+        m_e = point_mass_matrices([pm.mass], pm.inertia[None], (pm.position - coords[pm.nodes])[:1])
+    else:
+        shares = np.broadcast_to(pm.inertia / k, (k, 3, 3))
+        m_e = point_mass_matrices(np.full(k, pm.mass / k), shares)
+    return Assembler(element_dofs(pm.nodes[:, None]), ndof).matrix(m_e)
+
+
+def _mount_matrices(model: FEModel, ndof: int):
+    mounts = [a.mount for a in model.mounts]
+    nodes = np.array([a.node for a in model.mounts])
+    k6 = np.array([np.concatenate([m.stiffness, m.rotational_stiffness]) for m in mounts])
+    c6 = np.array([np.concatenate([m.damping, m.rotational_damping]) for m in mounts])
+    axes = np.array([m.axes for m in mounts])
+    offsets = np.array([m.position for m in mounts]) - model.coords[nodes]
+    eta = np.array([m.loss_factor for m in mounts])
+    K_e, C_e = grounded_spring_matrices(k6, axes, c6, offsets)
+    asm = Assembler(element_dofs(nodes[:, None]), ndof)
+    return asm.matrix(K_e), asm.matrix(C_e), asm.matrix(eta[:, None, None] * K_e)
