@@ -1,0 +1,201 @@
+"""Flat shell elements: 4-node quadrilateral and 3-node triangle, 6 DOF per node.
+
+Every function is batched over elements and returns matrices in global axes,
+node-major DOF order ``[ux, uy, uz, rx, ry, rz]`` per node.
+
+* Quadrilateral: drilling membrane (Allman-type edge modes of Ibrahimbegovic,
+  Taylor & Wilson, Hughes-Brezzi penalty ``gamma = drilling * G``, full 2 x 2
+  integration) + MITC4 plate (Reissner-Mindlin, assumed transverse shear tied at
+  the edge midpoints).  Formulated on the mean plane; a warped element is tied
+  to its nodes by rigid links.
+* Triangle: Allman drilling membrane + DKT (Kirchhoff) plate.
+* Mass: consistent (linear/bilinear interpolation of translations and
+  rotations) or row-sum lumped; translational density ``rho t``, rotary
+  inertia ``rho t^3 / 12`` per unit area about every axis (about the normal it
+  is a small regularising inertia: the physical inertia about the normal comes
+  from the translations).
+
+References
+----------
+Dvorkin & Bathe (1984), Eng. Comput. 1, 77-88; Bathe & Dvorkin (1985), IJNME
+21, 367-383; Allman (1984), C&S 19, 1-8; Hughes & Brezzi (1989), CMAME 72,
+105-121; Ibrahimbegovic, Taylor & Wilson (1990), IJNME 30, 445-457; Batoz,
+Bathe & Ho (1980), IJNME 15, 1771-1812.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from fem.elements.shell_frame import (
+    quad_frame,
+    scatter_local,
+    to_global,
+    tri_frame,
+    warp_correction,
+)
+from fem.elements.shell_geometry import check_shell_geometry, shell_area, warp_ratio
+from fem.elements.shell_quad import mitc4_plate, quad_membrane, quad_shape_integrals
+from fem.elements.shell_tri import allman_membrane, dkt_plate, tri_shape_integrals
+
+__all__ = [
+    "check_shell_geometry",
+    "quad_mass",
+    "quad_stiffness",
+    "shell_area",
+    "tri_mass",
+    "tri_stiffness",
+    "warp_ratio",
+]
+
+#: Elements per batch: bounds the temporaries (about 20 MB per array).
+CHUNK = 4096
+
+
+def _per_element(value, n: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
+
+
+def _chunked(fn: Callable[..., np.ndarray], xyz: np.ndarray, *props: np.ndarray) -> np.ndarray:
+    n, k = xyz.shape[0], xyz.shape[1]
+    out = np.empty((n, 6 * k, 6 * k))
+    for s in range(0, n, CHUNK):
+        sl = slice(s, s + CHUNK)
+        out[sl] = fn(xyz[sl], *(p[sl] for p in props))
+    return out
+
+
+def _quad_k(xyz, t, E, nu, drilling):
+    rot, local, height = quad_frame(xyz)
+    kl = scatter_local(quad_membrane(local, t, E, nu, drilling), mitc4_plate(local, t, E, nu), 4)
+    return to_global(warp_correction(kl, height), rot)
+
+
+def _tri_k(xyz, t, E, nu, drilling):
+    rot, local = tri_frame(xyz)
+    kl = scatter_local(allman_membrane(local, t, E, nu, drilling), dkt_plate(local, t, E, nu), 3)
+    return to_global(kl, rot)
+
+
+def _density_blocks(t: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """Per-node inertia per unit area ``(n, 6)``: ``rho t`` x 3, ``rho t^3 / 12`` x 3."""
+    rt = rho * t
+    rot = rho * t**3 / 12.0
+    return np.stack([rt, rt, rt, rot, rot, rot], axis=1)
+
+
+def _consistent(shape_int: np.ndarray, dens: np.ndarray) -> np.ndarray:
+    n, k, _ = shape_int.shape
+    m = np.einsum("cab,ij,ci->caibj", shape_int, np.eye(6), dens)
+    return m.reshape(n, 6 * k, 6 * k)
+
+
+def _lumped(shape_int: np.ndarray, dens: np.ndarray) -> np.ndarray:
+    n, k, _ = shape_int.shape
+    diag = (shape_int.sum(axis=2)[:, :, None] * dens[:, None, :]).reshape(n, 6 * k)
+    out = np.zeros((n, 6 * k, 6 * k))
+    idx = np.arange(6 * k)
+    out[:, idx, idx] = diag
+    return out
+
+
+def _quad_m(xyz, t, rho, lumped):
+    rot, local, height = quad_frame(xyz)
+    s = quad_shape_integrals(local)
+    dens = _density_blocks(t, rho)
+    if lumped:
+        return _lumped(s, dens)
+    # The nodal blocks are isotropic, hence frame-independent, until the rigid
+    # links of a warped element are applied (in local axes).
+    return to_global(warp_correction(_consistent(s, dens), height), rot)
+
+
+def _tri_m(xyz, t, rho, lumped):
+    _, local = tri_frame(xyz)
+    s = tri_shape_integrals(local)
+    dens = _density_blocks(t, rho)
+    return _lumped(s, dens) if lumped else _consistent(s, dens)
+
+
+def quad_stiffness(
+    xyz: np.ndarray,
+    thickness: np.ndarray,
+    E: np.ndarray,
+    nu: np.ndarray,
+    *,
+    drilling: float = 1.0,
+) -> np.ndarray:
+    """Stiffness matrices of 4-node flat shells in global axes.
+
+    Parameters
+    ----------
+    xyz : (n, 4, 3) float [m]
+        Corner coordinates in cyclic order.
+    thickness : (n,) float [m]
+    E : (n,) float [Pa]
+        Young's modulus.
+    nu : (n,) float [-]
+        Poisson's ratio.
+    drilling : float
+        Hughes-Brezzi penalty ``gamma / G`` (default 1).
+
+    Returns
+    -------
+    (n, 24, 24) float
+        [N/m], [N/rad], [N m/rad] blocks; node-major ``[ux, uy, uz, rx, ry, rz]``.
+    """
+    xyz = np.asarray(xyz, dtype=float)
+    n = xyz.shape[0]
+    props = (_per_element(p, n) for p in (thickness, E, nu))
+    return _chunked(lambda x, t, e, v: _quad_k(x, t, e, v, drilling), xyz, *props)
+
+
+def tri_stiffness(
+    xyz: np.ndarray,
+    thickness: np.ndarray,
+    E: np.ndarray,
+    nu: np.ndarray,
+    *,
+    drilling: float = 1.0,
+) -> np.ndarray:
+    """Stiffness matrices ``(n, 18, 18)`` of 3-node flat shells (Allman + DKT), global axes.
+
+    Parameters are as for :func:`quad_stiffness` with ``xyz : (n, 3, 3)``.
+    DKT is a Kirchhoff element: use it for ``t / L`` below about 1/20.
+    """
+    xyz = np.asarray(xyz, dtype=float)
+    n = xyz.shape[0]
+    props = (_per_element(p, n) for p in (thickness, E, nu))
+    return _chunked(lambda x, t, e, v: _tri_k(x, t, e, v, drilling), xyz, *props)
+
+
+def quad_mass(
+    xyz: np.ndarray, thickness: np.ndarray, rho: np.ndarray, lumped: bool = False
+) -> np.ndarray:
+    """Mass matrices ``(n, 24, 24)`` [kg], [kg m^2] of 4-node flat shells, global axes.
+
+    Parameters
+    ----------
+    xyz : (n, 4, 3) float [m]
+    thickness : (n,) float [m]
+    rho : (n,) float [kg/m^3]
+    lumped : bool
+        Row-sum lumping (diagonal; ``int N_a dA`` per node) instead of the
+        consistent bilinear mass.
+    """
+    xyz = np.asarray(xyz, dtype=float)
+    n = xyz.shape[0]
+    props = (_per_element(p, n) for p in (thickness, rho))
+    return _chunked(lambda x, t, r: _quad_m(x, t, r, lumped), xyz, *props)
+
+
+def tri_mass(
+    xyz: np.ndarray, thickness: np.ndarray, rho: np.ndarray, lumped: bool = False
+) -> np.ndarray:
+    """Mass matrices ``(n, 18, 18)`` of 3-node flat shells (consistent linear or lumped ``A/3``)."""
+    xyz = np.asarray(xyz, dtype=float)
+    n = xyz.shape[0]
+    props = (_per_element(p, n) for p in (thickness, rho))
+    return _chunked(lambda x, t, r: _tri_m(x, t, r, lumped), xyz, *props)

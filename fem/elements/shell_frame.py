@@ -1,0 +1,152 @@
+"""Local frames of flat shell elements and the local-to-global transformation.
+
+Each element is formulated in a local Cartesian frame ``(e1, e2, e3)`` whose
+``e3`` is the normal of the element's mean plane.  The local DOF of a node are
+``[u, v, w, theta_x, theta_y, theta_z]`` along/about ``e1, e2, e3``; the global
+DOF are ``[ux, uy, uz, rx, ry, rz]``.  A warped quadrilateral is formulated on
+its nodes projected onto the mean plane; the projected points are tied to the
+real nodes by rigid links (the warping correction), which keeps rigid-body
+motions exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(norm > 0.0, norm, 1.0)
+
+
+def quad_frame(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean-plane frame of quadrilaterals.
+
+    Parameters
+    ----------
+    xyz : (n, 4, 3) float [m]
+        Corner coordinates, nodes in cyclic order.
+
+    Returns
+    -------
+    rot : (n, 3, 3) float
+        Rows ``e1, e2, e3``: ``e3`` along the cross product of the diagonals,
+        ``e1`` from the midpoint of edge 4-1 to the midpoint of edge 2-3.
+    local : (n, 4, 2) float [m]
+        In-plane coordinates of the nodes projected onto the mean plane, about
+        the element centre; counter-clockwise about ``e3``.
+    height : (n, 4) float [m]
+        Distance of each node above the mean plane (``+h, -h, +h, -h``).
+    """
+    centre = xyz.mean(axis=1)
+    d1 = xyz[:, 2] - xyz[:, 0]
+    d2 = xyz[:, 3] - xyz[:, 1]
+    e3 = _unit(np.cross(d1, d2))
+    e1 = _unit(d1 - d2)
+    e2 = np.cross(e3, e1)
+    rot = np.stack([e1, e2, e3], axis=1)
+    rel = np.einsum("cij,caj->cai", rot, xyz - centre[:, None, :])
+    return rot, rel[:, :, :2], rel[:, :, 2]
+
+
+def tri_frame(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Plane frame of triangles.
+
+    Parameters
+    ----------
+    xyz : (n, 3, 3) float [m]
+
+    Returns
+    -------
+    rot : (n, 3, 3) float
+        Rows ``e1`` (along edge 1-2), ``e2``, ``e3`` (the normal, right-handed
+        with the node order).
+    local : (n, 3, 2) float [m]
+        In-plane coordinates about the centroid, counter-clockwise.
+    """
+    centre = xyz.mean(axis=1)
+    e1 = _unit(xyz[:, 1] - xyz[:, 0])
+    e3 = _unit(np.cross(xyz[:, 1] - xyz[:, 0], xyz[:, 2] - xyz[:, 0]))
+    e2 = np.cross(e3, e1)
+    rot = np.stack([e1, e2, e3], axis=1)
+    rel = np.einsum("cij,caj->cai", rot, xyz - centre[:, None, :])
+    return rot, rel[:, :, :2]
+
+
+def warp_correction(mat: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Apply the rigid-link warping correction ``W^T A W`` in local axes.
+
+    The flat element sees the displacement of the projected point
+    ``p = x - h e3``: ``u_p = u - h theta_y``, ``v_p = v + h theta_x``, which
+    defines ``W = I + E`` with ``E[6a, 6a+4] = -h_a`` and
+    ``E[6a+1, 6a+3] = +h_a``.
+
+    Parameters
+    ----------
+    mat : (n, 6k, 6k) float
+        Local matrices of the flat (projected) element.
+    height : (n, k) float [m]
+        Node heights above the mean plane.
+
+    Returns
+    -------
+    (n, 6k, 6k) float
+        A new array; ``mat`` is left unchanged.
+    """
+    base = 6 * np.arange(height.shape[1])
+    out = mat.copy()
+    h = height[:, None, :]
+    out[:, :, base + 4] -= h * mat[:, :, base]
+    out[:, :, base + 3] += h * mat[:, :, base + 1]
+    right = out.copy()
+    h = height[:, :, None]
+    out[:, base + 4, :] -= h * right[:, base, :]
+    out[:, base + 3, :] += h * right[:, base + 1, :]
+    return out
+
+
+def to_global(mat: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Rotate local element matrices to global axes: ``T^T A T``.
+
+    Parameters
+    ----------
+    mat : (n, 6k, 6k) float
+        Local matrices, node-major ``[u, v, w, theta_x, theta_y, theta_z]``.
+    rot : (n, 3, 3) float
+        Rows ``e1, e2, e3`` in global coordinates (local = ``rot @ global``).
+
+    Returns
+    -------
+    (n, 6k, 6k) float
+    """
+    n, size, _ = mat.shape
+    groups = size // 3
+    blocks = mat.reshape(n, groups, 3, groups, 3)
+    left = np.einsum("cki,cakbl->caibl", rot, blocks, optimize=True)
+    out = np.einsum("caibl,clj->caibj", left, rot, optimize=True)
+    return out.reshape(n, size, size)
+
+
+def scatter_local(membrane: np.ndarray, plate: np.ndarray, nodes: int) -> np.ndarray:
+    """Combine membrane ``(u, v, theta_z)`` and plate ``(w, theta_x, theta_y)`` matrices.
+
+    Parameters
+    ----------
+    membrane, plate : (n, 3k, 3k) float
+        Node-major blocks in the orders ``(u, v, theta_z)`` and
+        ``(w, theta_x, theta_y)``.
+    nodes : int
+        ``k``, the number of element nodes.
+
+    Returns
+    -------
+    (n, 6k, 6k) float
+        Local matrix in the node-major order ``[u, v, w, theta_x, theta_y, theta_z]``.
+    """
+    base = 6 * np.arange(nodes)[:, None]
+    mem = (base + np.array([0, 1, 5])).ravel()
+    pla = (base + np.array([2, 3, 4])).ravel()
+    out = np.zeros((membrane.shape[0], 6 * nodes, 6 * nodes))
+    out[:, mem[:, None], mem[None, :]] = membrane
+    out[:, pla[:, None], pla[None, :]] = plate
+    return out

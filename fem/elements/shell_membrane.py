@@ -1,0 +1,153 @@
+"""Membrane with drilling rotations (Allman-type interpolation, Hughes-Brezzi penalty).
+
+Shared by the quadrilateral and the triangle.  The in-plane displacement is the
+linear/bilinear field plus, on every edge ``k`` from node ``i`` to node ``j``,
+a quadratic edge mode carrying the normal displacement
+``(l_k / 8) (omega_j - omega_i)`` at the edge midpoint (Allman 1984;
+Ibrahimbegovic, Taylor & Wilson 1990):
+
+    u = sum_i N_i u_i + sum_k P_k (y_j - y_i) (omega_j - omega_i) / 8
+    v = sum_i N_i v_i + sum_k P_k (x_i - x_j) (omega_j - omega_i) / 8
+
+with ``P_k`` the edge function (serendipity midside function of the 8-node
+quadrilateral, ``4 L_i L_j`` on the triangle).  The drilling rotation
+``omega`` is interpolated with ``N_i`` and tied to the continuum rotation by the
+Hughes-Brezzi term ``gamma t int (skew(grad u) - omega)^2 dA``, which removes
+the zero-energy mode of equal drilling rotations (the rule used for it is the
+element's choice, see :mod:`fem.elements.shell_quad` and
+:mod:`fem.elements.shell_tri`).
+
+References
+----------
+Allman, D. J. (1984). A compatible triangular element including vertex rotations
+for plane elasticity analysis. Computers & Structures 19, 1-8.
+Hughes, T. J. R., Brezzi, F. (1989). On drilling degrees of freedom. CMAME 72,
+105-121.
+Ibrahimbegovic, A., Taylor, R. L., Wilson, E. L. (1990). A robust quadrilateral
+membrane finite element with drilling degrees of freedom. IJNME 30, 445-457.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def edge_coefficients(local: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Maps from nodal drilling rotations to the edge-mode amplitudes.
+
+    Parameters
+    ----------
+    local : (n, k, 2) float [m]
+        Counter-clockwise in-plane node coordinates.
+    edges : (m, 2) int
+        Node pairs ``(i, j)`` of the edges, in cyclic order.
+
+    Returns
+    -------
+    au, av : (n, m, k) float [m]
+        ``du_k = sum_a au[k, a] omega_a`` (and ``dv_k`` with ``av``).
+    """
+    i, j = edges[:, 0], edges[:, 1]
+    dx = local[:, j, 0] - local[:, i, 0]
+    dy = local[:, j, 1] - local[:, i, 1]
+    n, k = local.shape[0], local.shape[1]
+    au = np.zeros((n, len(edges), k))
+    av = np.zeros((n, len(edges), k))
+    rows = np.arange(len(edges))
+    au[:, rows, j] += dy / 8.0
+    au[:, rows, i] -= dy / 8.0
+    av[:, rows, j] -= dx / 8.0
+    av[:, rows, i] += dx / 8.0
+    return au, av
+
+
+def plane_stress(E: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Plane-stress constitutive matrices ``(n, 3, 3)`` [Pa], Voigt ``(xx, yy, xy)``."""
+    d = np.zeros((E.shape[0], 3, 3))
+    c = E / (1.0 - nu**2)
+    d[:, 0, 0] = d[:, 1, 1] = c
+    d[:, 0, 1] = d[:, 1, 0] = c * nu
+    d[:, 2, 2] = c * (1.0 - nu) / 2.0
+    return d
+
+
+def _edge_derivatives(edge_grad, au, av):
+    ux = np.einsum("cqm,cma->cqa", edge_grad[..., 0], au)
+    uy = np.einsum("cqm,cma->cqa", edge_grad[..., 1], au)
+    vx = np.einsum("cqm,cma->cqa", edge_grad[..., 0], av)
+    vy = np.einsum("cqm,cma->cqa", edge_grad[..., 1], av)
+    return ux, uy, vx, vy
+
+
+def membrane_strain_stiffness(
+    grad: np.ndarray,
+    edge_grad: np.ndarray,
+    au: np.ndarray,
+    av: np.ndarray,
+    wdet: np.ndarray,
+    thickness: np.ndarray,
+    E: np.ndarray,
+    nu: np.ndarray,
+) -> np.ndarray:
+    """Plane-stress strain energy part, local DOF ``(u, v, omega)`` per node.
+
+    Parameters
+    ----------
+    grad : (n, q, k, 2) float [1/m]
+        Cartesian gradients of the nodal shape functions at the quadrature points.
+    edge_grad : (n, q, m, 2) float [1/m]
+        Cartesian gradients of the edge functions.
+    au, av : (n, m, k) float [m]
+        From :func:`edge_coefficients`.
+    wdet : (n, q) float [m^2]
+        Quadrature weight times Jacobian determinant.
+    thickness, E, nu : (n,) float
+        [m], [Pa], [-].
+
+    Returns
+    -------
+    (n, 3k, 3k) float [N/m]
+    """
+    n, q, k, _ = grad.shape
+    ux, uy, vx, vy = _edge_derivatives(edge_grad, au, av)
+    b = np.zeros((n, q, 3, k, 3))
+    b[:, :, 0, :, 0] = grad[..., 0]
+    b[:, :, 0, :, 2] = ux
+    b[:, :, 1, :, 1] = grad[..., 1]
+    b[:, :, 1, :, 2] = vy
+    b[:, :, 2, :, 0] = grad[..., 1]
+    b[:, :, 2, :, 1] = grad[..., 0]
+    b[:, :, 2, :, 2] = uy + vx
+    b = b.reshape(n, q, 3, 3 * k)
+    dt = plane_stress(E, nu) * thickness[:, None, None]
+    db = np.einsum("cst,cqtj->cqsj", dt, b, optimize=True)
+    return np.einsum("cqsi,cqsj,cq->cij", b, db, wdet, optimize=True)
+
+
+def drilling_penalty(
+    shape: np.ndarray,
+    grad: np.ndarray,
+    edge_grad: np.ndarray,
+    au: np.ndarray,
+    av: np.ndarray,
+    wdet: np.ndarray,
+    gamma_t: np.ndarray,
+) -> np.ndarray:
+    """Hughes-Brezzi term ``gamma t int (skew(grad u) - omega)^2 dA``.
+
+    Parameters are as for :func:`membrane_strain_stiffness`, at the points of
+    the rule chosen for this term, with ``shape : (n, q, k)`` the nodal shape
+    functions there and ``gamma_t : (n,)`` [N/m] the penalty times thickness.
+
+    Returns
+    -------
+    (n, 3k, 3k) float [N/m]
+    """
+    n, q, k = shape.shape
+    _, uy, vx, _ = _edge_derivatives(edge_grad, au, av)
+    p = np.empty((n, q, k, 3))
+    p[..., 0] = -0.5 * grad[..., 1]
+    p[..., 1] = 0.5 * grad[..., 0]
+    p[..., 2] = 0.5 * (vx - uy) - shape
+    p = p.reshape(n, q, 3 * k)
+    return np.einsum("cqi,cqj,cq->cij", p, p, wdet * gamma_t[:, None], optimize=True)
