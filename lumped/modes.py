@@ -214,12 +214,18 @@ def _state_space(K: np.ndarray, C: np.ndarray, M: np.ndarray) -> tuple[np.ndarra
     return lam[keep], vec[:n, keep]
 
 
-def _match(shapes: np.ndarray, vec: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """For each complex mode, the undamped mode with the best mass-weighted MAC."""
+def _mac(shapes: np.ndarray, vec: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Mass-weighted MAC between real ``shapes`` (6, r) and complex ``vec`` (6, s): (r, s)."""
     cross = np.abs(shapes.T @ M @ vec) ** 2
-    norm = np.real(np.einsum("ir,ij,jr->r", vec.conj(), M, vec))
-    mac = cross / np.where(norm > 0, norm, 1.0)
-    rows, cols = linear_sum_assignment(-mac)
+    norm_v = np.real(np.einsum("ir,ij,jr->r", vec.conj(), M, vec))
+    norm_s = np.einsum("ir,ij,jr->r", shapes, M, shapes)
+    denom = np.outer(norm_s, norm_v)
+    return np.divide(cross, denom, out=np.zeros_like(cross), where=denom > 0)
+
+
+def _match(shapes: np.ndarray, vec: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """For each complex mode, the undamped mode with the best MAC (one-to-one)."""
+    rows, cols = linear_sum_assignment(-_mac(shapes, vec, M))
     out = np.empty(vec.shape[1], dtype=int)
     out[cols] = rows
     return out
@@ -238,13 +244,12 @@ def _hysteretic_modes(
     for r in range(6):
         omega = 2.0 * np.pi * modes.frequencies_hz[r]
         if omega <= 0.0:
-            j = int(np.argmax(np.abs(modes.shapes[:, r] @ s.M @ vec)))
+            j = int(np.argmax(_mac(modes.shapes[:, r:r + 1], vec, s.M)))
             out_lam[r], out_vec[:, r] = lam[j], vec[:, j]
             continue
         for _ in range(max_iter):
             lam_i, vec_i = _state_space(s.K, s.C + s.H / omega, s.M)
-            j = int(np.argmax(np.abs(modes.shapes[:, r] @ s.M @ vec_i)
-                              / np.linalg.norm(vec_i, axis=0)))
+            j = int(np.argmax(_mac(modes.shapes[:, r:r + 1], vec_i, s.M)))
             new = max(abs(lam_i[j].imag), 1e-12)
             converged = abs(new - omega) <= 1e-12 * omega
             omega = new
