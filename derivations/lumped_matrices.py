@@ -23,7 +23,7 @@ Run ``python derivations/lumped_matrices.py`` to print the matrices.
 References
 ----------
 .. [1] Meirovitch, L., *Methods of Analytical Dynamics*, McGraw-Hill, 1970,
-   ch. 4 (Lagrange's equations, Rayleigh's dissipation function).
+   (Lagrange's equations, Rayleigh's dissipation function).
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ The rigid-body state is ``q = [x, y, z, rx, ry, rz]`` about the centroid, SI uni
 
 from lumped.assembly import BaseInput, SystemMatrices, assemble, base_matrices, mass_matrix
 from lumped.kinematics import rigid_transform
+from lumped.loader import builtin_model_path, load_model, model_from_dict
 from lumped.model import DOFS, AxisLabels, LumpedModel, Mount, Point, RigidBody
 from lumped.modes import DampedModes, Modes, damped_modes, undamped_modes
 
@@ -30,8 +31,11 @@ __all__ = [
     "SystemMatrices",
     "assemble",
     "base_matrices",
+    "builtin_model_path",
     "damped_modes",
+    "load_model",
     "mass_matrix",
+    "model_from_dict",
     "rigid_transform",
     "undamped_modes",
 ]

@@ -13,9 +13,9 @@ solve gives the exact viscous eigenvalues.
 References
 ----------
 .. [1] Meirovitch, L., *Elements of Vibration Analysis*, 2nd ed., McGraw-Hill,
-   1986, sec. 7.13 (state form of damped systems).
+   1986 (state form of damped systems, complex modes).
 .. [2] Ewins, D. J., *Modal Testing: Theory, Practice and Application*, 2nd ed.,
-   Research Studies Press, 2000, sec. 2.3 (hysteretic damping, equivalent
+   Research Studies Press, 2000 (hysteretic damping, equivalent
    viscous damping ``c = eta k / omega``).
 """
 
