@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from lumped.assembly import BaseInput, assemble, base_matrices, mass_matrix
 from lumped.loader import builtin_model_path, load_model
-from lumped.model import LumpedModel, Mount, RigidBody
+from lumped.model import AxisLabels, LumpedModel, Mount, RigidBody
 from lumped.modes import damped_modes, undamped_modes
 
 # Round-off level for 6x6 double-precision eigenproblems whose matrices span ~1e2..1e6.
@@ -240,3 +240,23 @@ def test_mode_shapes_mass_normalised_and_sign_fixed():
     np.testing.assert_allclose(modes.shapes.T @ M @ modes.shapes, np.eye(6), atol=1e-12)
     big = np.argmax(np.abs(modes.shapes), axis=0)
     assert np.all(modes.shapes[big, np.arange(6)] > 0)
+
+
+def test_relabelled_axes_give_the_same_named_modes():
+    # The cab turned so that lateral -> y, vertical -> z, longitudinal -> x (a cyclic,
+    # proper rotation) and labelled accordingly: same frequencies, same mode names, and
+    # the energy columns permuted with the axes.
+    Q = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # e_x->e_y->e_z->e_x
+    model = br400()
+    turned = rotated(model, Q, np.zeros(3)).replace(
+        axes=AxisLabels(lateral="y", vertical="z", longitudinal="x"))
+    a, b = undamped_modes(model), undamped_modes(turned)
+    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=RTOL)
+    assert b.dominant == a.dominant
+    perm = [1, 2, 0, 4, 5, 3]  # old DOF j lands on new DOF perm[j]
+    np.testing.assert_allclose(b.energy_pct[:, perm], a.energy_pct, atol=1e-9)
+
+
+def test_axis_labels_must_be_a_permutation():
+    with pytest.raises(ValueError, match="permutation of x, y, z"):
+        AxisLabels(lateral="x", vertical="x", longitudinal="z")
