@@ -185,7 +185,7 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
                 claimed: np.ndarray) -> BeamProperty:
     name, by_type = _claim_cells(t, mesh, claimed, ("line",))
     material = _material(t, materials)
-    section = parse_section(t.table("section"))
+    section = parse_section(t.table("section"), material.poisson_ratio)
     orientation = t.array("orientation", (3,))
     t.done()
     ids, lines = by_type["line"]
@@ -211,27 +211,35 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
     return BeamProperty(name, material, section, orientation / norm, lines, ids)
 
 
-_SHAPES: dict[str, tuple[str, ...]] = {
-    "rectangle": ("width", "height"),
-    "box": ("width", "height", "wall"),
-    "round_tube": ("diameter", "wall"),
-    "circle": ("diameter",),
-    "i": ("width", "height", "web", "flange"),
+#: Standard section shapes: constructor in :mod:`fem.sections` and its size keys.
+_SHAPES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "rectangle": ("rectangle", ("width", "height")),
+    "box": ("box", ("width", "height", "wall")),
+    "round_tube": ("round_tube", ("diameter", "wall")),
+    "circle": ("circle", ("diameter",)),
+    "i": ("i_beam", ("height", "width", "web", "flange")),
 }
+_TAKES_NU = ("rectangle", "round_tube", "circle")
 
 
-def parse_section(t: Table) -> Any:
-    """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``."""
+def parse_section(t: Table, nu: float = 0.3) -> Any:
+    """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``.
+
+    ``nu`` (the material's Poisson ratio) enters the shear coefficients of the
+    solid and round shapes.
+    """
     from fem import sections
 
     if "shape" in t:
         shape = t.string("shape", choices=tuple(_SHAPES))
-        sizes = {k: t.number(k, positive=True) for k in _SHAPES[shape]}
+        func, keys = _SHAPES[shape]
+        sizes = {k: t.number(k, positive=True) for k in keys}
         t.done()
+        extra = {"nu": nu} if shape in _TAKES_NU else {}
         try:
-            return sections.from_shape(shape, **sizes)
-        except ValueError as exc:
-            raise t.error(None, f"invalid {shape} section ({exc})") from None
+            return getattr(sections, func)(**sizes, **extra, key=t.path)
+        except ModelError as exc:
+            raise ModelError(f"{t.source}: {exc}") from None
     values = {k: t.number(k, positive=True) for k in ("area", "iy", "iz", "j")}
     for k in ("shear_area_y", "shear_area_z"):
         if k in t:

@@ -121,7 +121,8 @@ def _beam_matrices(prop: BeamProperty, coords: np.ndarray) -> tuple[np.ndarray, 
     mat = prop.material
     k_e = beam.beam_stiffness(xyz, orient, prop.section, np.full(n, mat.youngs_modulus),
                               np.full(n, mat.shear_modulus))
-    m_e = beam.beam_mass(xyz, orient, prop.section, np.full(n, mat.density))
+    m_e = beam.beam_mass(xyz, orient, prop.section, np.full(n, mat.density),
+                         np.full(n, mat.youngs_modulus), np.full(n, mat.shear_modulus))
     return k_e, m_e
 
 

@@ -1,0 +1,189 @@
+"""Mass properties from the assembled mass matrix against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fe_builders import box_mesh, write_inp, write_toml
+
+from fem.loader import load_fe_model
+from fem.massprops import analytic_masses, mass_properties, principal
+from fem.system import build_system
+
+RHO, T = 7850.0, 0.003                 # steel skin
+A, B, C = 1.2, 0.9, 1.6                # box sides along x, y, z [m]
+W, WALL = 0.04, 0.003                  # square box-section edge beams
+M1, J1 = 80.0, np.diag([2.0, 3.0, 4.0])   # point mass on a node, with inertia
+M2 = 40.0                              # point mass shared by four floor nodes
+
+
+def _rotation(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+Q = _rotation([1.0, 2.0, 0.5], 0.7)   # the whole model is rotated ...
+SHIFT = np.array([0.3, -0.2, 0.5])    # ... and moved, to test general placement
+
+
+def _second_moment(mass, mean, mean_sq):
+    """int x_i x_j dm for a uniform body with E[x] = mean and E[x x^T] = mean_sq."""
+    return mass * mean_sq
+
+
+def _inertia_from_second_moment(S):
+    return np.trace(S) * np.eye(3) - S
+
+
+def _face_terms(axis, side):
+    """Mass, first moment and second moment tensor of one face (unrotated box frame)."""
+    size = np.array([A, B, C])
+    o1, o2 = [d for d in range(3) if d != axis]
+    area = size[o1] * size[o2]
+    m = RHO * T * area
+    mean = np.zeros(3)
+    mean[axis], mean[o1], mean[o2] = side * size[axis], size[o1] / 2, size[o2] / 2
+    E2 = np.outer(mean, mean)           # exact for products of independent coordinates
+    E2[o1, o1] = size[o1] ** 2 / 3
+    E2[o2, o2] = size[o2] ** 2 / 3
+    return m, m * mean, m * E2, area
+
+
+def _box_analytic(floor_nodes):
+    """Mass, centroid, inertia about the centroid of the model, derived in closed form.
+
+    Shell faces: uniform thin surfaces rho t dA, plus the rotary inertia the shell
+    mass matrix carries: rho t^3 / 12 per unit area about every axis (documented
+    in fem.elements.shell: about the two in-plane axes this is the exact
+    through-thickness term of a solid plate, about the normal a small
+    regularising inertia), i.e. rho t^3 A / 12 * I for each face.
+    Beams: uniform lines rho A dL plus the section's rotary inertia
+    rho L diag(iy + iz, iy, iz) in local axes (iy = iz here: isotropic transverse).
+    Point masses: m (|p|^2 I - p p^T) + J.
+    """
+    mass, first, I0 = 0.0, np.zeros(3), np.zeros((3, 3))
+    for axis in range(3):
+        for side in (0, 1):
+            m, f, S, area = _face_terms(axis, side)
+            mass += m
+            first += f
+            I0 += _inertia_from_second_moment(S) + RHO * T**3 * area / 12 * np.eye(3)
+    size = np.array([A, B, C])
+    area = W**2 - (W - 2 * WALL) ** 2
+    i_sec = (W**4 - (W - 2 * WALL) ** 4) / 12
+    for axis in range(3):
+        o1, o2 = [d for d in range(3) if d != axis]
+        for s1 in (0, 1):
+            for s2 in (0, 1):
+                L = size[axis]
+                m = RHO * area * L
+                mean = np.zeros(3)
+                mean[axis], mean[o1], mean[o2] = L / 2, s1 * size[o1], s2 * size[o2]
+                E2 = np.outer(mean, mean)
+                E2[axis, axis] = L**2 / 3
+                e = np.eye(3)[axis]
+                rotary = RHO * L * (2 * i_sec * np.outer(e, e) + i_sec * (np.eye(3) - np.outer(e, e)))
+                mass += m
+                first += m * mean
+                I0 += _inertia_from_second_moment(m * E2) + rotary
+    p1 = np.array([A / 2, 0.0, C / 2])  # a node of the floor (y = 0) centre
+    mass += M1
+    first += M1 * p1
+    I0 += _inertia_from_second_moment(M1 * np.outer(p1, p1)) + J1
+    for p in floor_nodes:
+        mass += M2 / 4
+        first += M2 / 4 * p
+        I0 += _inertia_from_second_moment(M2 / 4 * np.outer(p, p))
+    c = first / mass
+    Ic = I0 - mass * (c @ c * np.eye(3) - np.outer(c, c))
+    # rotate and shift the whole model: c' = Q c + s, I' = Q I Q^T
+    return mass, Q @ c + SHIFT, Q @ Ic @ Q.T
+
+
+def _write_box_model(tmp_path, n=4):
+    nodes, quads, _, lines = box_mesh(A, B, C, n)
+    corners = np.flatnonzero(np.isclose(nodes[:, 1], 0.0)
+                             & np.isclose(np.abs(nodes[:, 0] - A / 2), A / n)
+                             & np.isclose(np.abs(nodes[:, 2] - C / 2), C / n))
+    assert len(corners) == 4
+    placed = nodes @ Q.T + SHIFT
+    write_inp(tmp_path / "box.inp", placed, [("quad", quads), ("line", lines)],
+              {"skin": [np.arange(len(quads)), np.empty(0, int)],
+               "edges": [np.empty(0, int), np.arange(len(lines))]},
+              {"seat": corners})
+    p1 = Q @ np.array([A / 2, 0.0, C / 2]) + SHIFT
+    J1_rot = Q @ J1 @ Q.T
+    write_toml(tmp_path / "box.toml", f"""
+[mesh]
+file = "box.inp"
+[materials.steel]
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+density = {RHO}
+[[shells]]
+set = "skin"
+material = "steel"
+thickness = {T}
+[[beams]]
+set = "edges"
+material = "steel"
+section = {{ shape = "box", width = {W}, height = {W}, wall = {WALL} }}
+orientation = [1.0, 0.3, 0.7]
+[[point_masses]]
+name = "driver"
+position = {p1.tolist()}
+mass = {M1}
+inertia = {J1_rot.tolist()}
+[[point_masses]]
+name = "seat"
+set = "seat"
+mass = {M2}
+""")
+    return tmp_path / "box.toml", nodes[corners]
+
+
+def test_closed_box_mass_properties_exact(tmp_path):
+    path, floor = _write_box_model(tmp_path)
+    model = load_fe_model(path)
+    system = build_system(model)
+    props = mass_properties(system.M, system.coords, system.mass_parts)
+    mass, centroid, inertia = _box_analytic(floor)
+    # Every contribution is integrated exactly (bilinear/cubic interpolation of
+    # rigid motions on flat elements), so only rounding separates the two:
+    # relative 1e-12 allows ~10^4 ulps accumulated over ~10^3 elements.
+    assert props.mass_kg == pytest.approx(mass, rel=1e-13)
+    np.testing.assert_allclose(props.centroid_m, centroid, rtol=0, atol=1e-13 * A)
+    np.testing.assert_allclose(props.inertia_kgm2, inertia, rtol=0,
+                               atol=1e-12 * np.abs(inertia).max())
+    moments, axes = principal(inertia)
+    np.testing.assert_allclose(props.principal_moments_kgm2, moments, rtol=1e-12)
+    np.testing.assert_allclose(np.abs(props.principal_axes @ axes.T), np.eye(3), atol=1e-8)
+
+
+def test_breakdown_by_set_matches_element_sums(tmp_path):
+    path, _ = _write_box_model(tmp_path)
+    model = load_fe_model(path)
+    system = build_system(model)
+    props = mass_properties(system.M, system.coords, system.mass_parts)
+    analytic = analytic_masses(model)
+    skin = RHO * T * 2 * (A * B + B * C + C * A)
+    edges = RHO * (W**2 - (W - 2 * WALL) ** 2) * 4 * (A + B + C)
+    expected = {"skin": skin, "edges": edges, "driver": M1, "seat": M2}
+    assert set(props.by_set) == set(expected)
+    for name, value in expected.items():
+        # per-set mass from r^T M_set r vs rho t A and rho A L: rounding only
+        assert props.by_set[name].mass_kg == pytest.approx(value, rel=1e-13)
+        assert analytic[name] == pytest.approx(value, rel=1e-13)
+    assert sum(p.mass_kg for p in props.by_set.values()) == pytest.approx(props.mass_kg, rel=1e-14)
+    # the seat mass sits at the centre of its four nodes
+    np.testing.assert_allclose(props.by_set["driver"].centroid_m,
+                               Q @ [A / 2, 0, C / 2] + SHIFT, atol=1e-14)
+
+
+def test_principal_axes_are_right_handed():
+    I = np.array([[3.0, 0.4, 0.1], [0.4, 2.0, -0.2], [0.1, -0.2, 4.0]])
+    moments, axes = principal(I)
+    assert np.linalg.det(axes) == pytest.approx(1.0)
+    np.testing.assert_allclose(axes @ I @ axes.T, np.diag(moments), atol=1e-14)
+    assert np.all(np.diff(moments) > 0)
