@@ -1,0 +1,120 @@
+"""``cabdyn lumped response`` and ``cabdyn lumped sweep`` end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cabdyn.cli import main
+
+FLAT_INPUTS = """
+[excitation]
+frequencies = { start = 0.25, stop = 28.0, step = 0.25 }
+[[excitation.inputs]]
+mount = "a"
+direction = "y"
+psd = 1.0
+"""
+
+SDOF = """
+[body]
+mass = 100.0
+centroid = [0.0, 0.0, 0.0]
+inertia = [[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]
+[[mounts]]
+name = "a"
+position = [0.0, 0.0, 0.0]
+stiffness = [1.0e5, 1.0e5, 1.0e5]
+damping = [0.0, 200.0, 0.0]
+rotational_stiffness = [1.0e4, 1.0e4, 1.0e4]
+[[points]]
+name = "seat"
+position = [0.0, 0.5, 0.0]
+"""
+
+
+def _json(capsys, argv: list[str]) -> dict:
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_builtin_response_json(capsys) -> None:
+    out = _json(capsys, ["lumped", "response", "--json"])
+    f = np.array(out["frequencies_hz"])
+    assert f.size == 112 and f[0] == 0.25 and f[-1] == 28.0
+    assert "centroid" in out and "driver-seat" in out
+    for name in ("centroid", "driver-seat"):
+        loc = out[name]
+        assert set(loc) == {"psd", "rms", "peak", "msp_hz", "iso2631"}
+        dofs = {"x", "y", "z", "rx", "ry", "rz"}
+        assert set(loc["psd"]) == dofs and all(len(v) == 112 for v in loc["psd"].values())
+        assert set(loc["iso2631"]) == dofs | {"a_v"}
+        # Self-consistency of the JSON: RMS is the trapezoid of the PSD listed, MSP its argmax.
+        g = np.array(loc["psd"]["y"])
+        assert loc["rms"]["y"] == pytest.approx(np.sqrt(np.trapezoid(g, f)), rel=1e-12)
+        assert loc["msp_hz"]["y"] == f[np.argmax(g)]
+    # Thesis Table 6.1, existing layout, flat unit input: bounce peak at 8.25 Hz.
+    assert out["centroid"]["msp_hz"]["y"] == 8.25
+
+
+def test_sdof_response_json_closed_form(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "sdof.toml"
+    path.write_text(SDOF + FLAT_INPUTS)
+    out = _json(capsys, ["lumped", "response", str(path), "--json"])
+    f = np.array(out["frequencies_hz"])
+    w = 2 * np.pi * f
+    # Mount at the centroid: bounce alone, |(k + jwc)/(k - m w^2 + jwc)|^2 per unit PSD.
+    closed = np.abs((1e5 + 200j * w) / (1e5 - 100 * w**2 + 200j * w)) ** 2
+    assert np.allclose(out["centroid"]["psd"]["y"], closed, rtol=1e-10)
+    # The seat sits on the vertical axis above the centroid: same vertical motion.
+    assert np.allclose(out["seat"]["psd"]["y"], closed, rtol=1e-10)
+    # Vertical axis y takes Wk; a_v is then the Wk-weighted vertical RMS alone.
+    assert out["weightings"]["y"] == "Wk" and out["weightings"]["x"] == "Wd"
+    assert out["seat"]["iso2631"]["a_v"] == pytest.approx(out["seat"]["iso2631"]["y"],
+                                                          rel=1e-9)
+
+
+def test_response_text_and_plots(tmp_path: Path, capsys) -> None:
+    assert main(["lumped", "response", "--plot", str(tmp_path / "plots")]) == 0
+    text = capsys.readouterr().out
+    assert "acceleration response at centroid" in text and "a_v" in text
+    files = sorted(p.name for p in (tmp_path / "plots").iterdir())
+    assert files == ["psd_centroid.png", "psd_driver-seat.png"]
+    assert all((tmp_path / "plots" / n).read_bytes()[:4] == b"\x89PNG" for n in files)
+
+
+def test_missing_excitation_exits_2(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "bare.toml"
+    path.write_text(SDOF)
+    assert main(["lumped", "response", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"no [excitation] in {path}" in err and "Traceback" not in err
+    assert main(["lumped", "sweep", str(path), "--set", "mounts.a.stiffness_scale=2"]) == 2
+    assert "no [excitation]" in capsys.readouterr().err
+
+
+def test_sweep_writes_csv_and_markdown(tmp_path: Path, capsys) -> None:
+    csv_path, md_path = tmp_path / "s.csv", tmp_path / "s.md"
+    argv = ["lumped", "sweep", "--set", "mounts.rear.stiffness_scale=1.25",
+            "--set", "layout.front_half_spacing=0.615,0.765", "--at", "driver-seat",
+            "--csv", str(csv_path), "--markdown", str(md_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr()
+    assert out.out == md_path.read_text()
+    assert "Response at driver-seat" in out.out
+    lines = csv_path.read_text().splitlines()
+    assert len(lines) == 1 + 3  # header, baseline, two variants
+
+
+@pytest.mark.parametrize(("argv", "match"), [
+    (["--set", "mounts.rear.hardness=2"], "mounts.rear.hardness"),
+    (["--set", "layout.points=4"], "rear_half_spacing"),
+    (["--set", "mounts.rear.stiffness_scale=2", "--at", "roof"], "no point named 'roof'"),
+    (["--set", "nonsense"], "KEY=V1,V2"),
+])
+def test_sweep_errors_exit_2(argv: list[str], match: str, capsys) -> None:
+    assert main(["lumped", "sweep", *argv]) == 2
+    assert match in capsys.readouterr().err
