@@ -149,17 +149,19 @@ def read_mesh(path: str | Path) -> Mesh:
         raise ModelError(f"{path}: mesh file not found")
     chatter = io.StringIO()
     try:
-        with contextlib.redirect_stdout(chatter):
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
             raw = meshio.read(path)
     except (SystemExit, Exception) as exc:  # meshio exits or raises anything on bad input
-        detail = str(exc) if not isinstance(exc, SystemExit) else chatter.getvalue().strip()
-        detail = " ".join(detail.split())[:300] or type(exc).__name__
+        detail = chatter.getvalue() if isinstance(exc, SystemExit) else f"{exc}"
+        detail = " ".join(detail.replace("Error:", "").split())[:300] or type(exc).__name__
         raise ModelError(f"{path}: cannot read the mesh file ({detail})") from None
     return _from_meshio(raw, str(path))
 
 
 def _from_meshio(raw, source: str) -> Mesh:
     points = np.asarray(raw.points, dtype=float)
+    if len(points) == 0:
+        raise ModelError(f"{source}: the mesh has no nodes")
     if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) == 0:
         raise ModelError(f"{source}: expected nodes with 2 or 3 coordinates, found {points.shape}")
     if points.shape[1] == 2:

@@ -70,3 +70,36 @@ def write_toml(path: Path, text: str) -> Path:
     """Write a model file."""
     path.write_text(text)
     return path
+
+
+def gmsh_plate(path: Path, a: float = 1.0, b: float = 0.5, n: int = 4, version: float = 4.1):
+    """A quad-meshed rectangle written by the gmsh module, with physical groups.
+
+    Groups: "panel" (the surface), "left" (the curve x = 0), "origin" (the point
+    at the origin), "right" (the curve x = a).
+    """
+    import gmsh
+
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("plate")
+        pts = [gmsh.model.geo.addPoint(x, y, 0.0) for x, y in ((0, 0), (a, 0), (a, b), (0, b))]
+        lines = [gmsh.model.geo.addLine(pts[i], pts[(i + 1) % 4]) for i in range(4)]
+        loop = gmsh.model.geo.addCurveLoop(lines)
+        surf = gmsh.model.geo.addPlaneSurface([loop])
+        for line in lines:
+            gmsh.model.geo.mesh.setTransfiniteCurve(line, n + 1)
+        gmsh.model.geo.mesh.setTransfiniteSurface(surf)
+        gmsh.model.geo.mesh.setRecombine(2, surf)
+        gmsh.model.geo.synchronize()
+        gmsh.model.addPhysicalGroup(2, [surf], name="panel")
+        gmsh.model.addPhysicalGroup(1, [lines[3]], name="left")
+        gmsh.model.addPhysicalGroup(1, [lines[1]], name="right")
+        gmsh.model.addPhysicalGroup(0, [pts[0]], name="origin")
+        gmsh.model.mesh.generate(2)
+        gmsh.option.setNumber("Mesh.MshFileVersion", version)
+        gmsh.write(str(path))
+    finally:
+        gmsh.finalize()
+    return path

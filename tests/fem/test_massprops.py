@@ -27,11 +27,6 @@ Q = _rotation([1.0, 2.0, 0.5], 0.7)   # the whole model is rotated ...
 SHIFT = np.array([0.3, -0.2, 0.5])    # ... and moved, to test general placement
 
 
-def _second_moment(mass, mean, mean_sq):
-    """int x_i x_j dm for a uniform body with E[x] = mean and E[x x^T] = mean_sq."""
-    return mass * mean_sq
-
-
 def _inertia_from_second_moment(S):
     return np.trace(S) * np.eye(3) - S
 
@@ -82,8 +77,8 @@ def _box_analytic(floor_nodes):
                 mean[axis], mean[o1], mean[o2] = L / 2, s1 * size[o1], s2 * size[o2]
                 E2 = np.outer(mean, mean)
                 E2[axis, axis] = L**2 / 3
-                e = np.eye(3)[axis]
-                rotary = RHO * L * (2 * i_sec * np.outer(e, e) + i_sec * (np.eye(3) - np.outer(e, e)))
+                ee = np.outer(np.eye(3)[axis], np.eye(3)[axis])
+                rotary = RHO * L * (2 * i_sec * ee + i_sec * (np.eye(3) - ee))
                 mass += m
                 first += m * mean
                 I0 += _inertia_from_second_moment(m * E2) + rotary
