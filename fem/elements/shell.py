@@ -70,7 +70,9 @@ def _chunked(fn: Callable[..., np.ndarray], xyz: np.ndarray, *props: np.ndarray)
 def _quad_k(xyz, t, E, nu, drilling):
     rot, local, height = quad_frame(xyz)
     kl = scatter_local(quad_membrane(local, t, E, nu, drilling), mitc4_plate(local, t, E, nu), 4)
-    return to_global(warp_correction(kl, height), rot)
+    if np.any(height):
+        kl = warp_correction(kl, height)
+    return to_global(kl, rot)
 
 
 def _tri_k(xyz, t, E, nu, drilling):
@@ -109,7 +111,8 @@ def _quad_m(xyz, t, rho, lumped):
         return _lumped(s, dens)
     # The nodal blocks are isotropic, hence frame-independent, until the rigid
     # links of a warped element are applied (in local axes).
-    return to_global(warp_correction(_consistent(s, dens), height), rot)
+    m = _consistent(s, dens)
+    return to_global(warp_correction(m, height), rot) if np.any(height) else m
 
 
 def _tri_m(xyz, t, rho, lumped):

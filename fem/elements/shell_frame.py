@@ -121,9 +121,9 @@ def to_global(mat: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """
     n, size, _ = mat.shape
     groups = size // 3
-    blocks = mat.reshape(n, groups, 3, groups, 3)
-    left = np.einsum("cki,cakbl->caibl", rot, blocks, optimize=True)
-    out = np.einsum("caibl,clj->caibj", left, rot, optimize=True)
+    # Batched 3 x 3 products on each block row, then on each block column.
+    left = np.matmul(rot.transpose(0, 2, 1)[:, None], mat.reshape(n, groups, 3, size))
+    out = np.matmul(left.reshape(n, size, groups, 3), rot[:, None])
     return out.reshape(n, size, size)
 
 

@@ -27,7 +27,6 @@ from fem.elements.shell_membrane import (
 )
 
 SHEAR_FACTOR = 5.0 / 6.0
-FULL_PENALTY_FRACTION = 1e-4
 _XI = np.array([-1.0, 1.0, 1.0, -1.0])
 _ETA = np.array([-1.0, -1.0, 1.0, 1.0])
 _EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
@@ -36,6 +35,12 @@ _EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
 def gauss_2x2() -> tuple[np.ndarray, np.ndarray]:
     """2 x 2 Gauss points ``(4, 2)`` on ``[-1, 1]^2`` and weights ``(4,)``."""
     pts, w = get_quadrature(RefQuad, 3)
+    return 2.0 * pts.T - 1.0, 4.0 * w
+
+
+def gauss_3x3() -> tuple[np.ndarray, np.ndarray]:
+    """3 x 3 Gauss points ``(9, 2)`` on ``[-1, 1]^2`` and weights ``(9,)``."""
+    pts, w = get_quadrature(RefQuad, 5)
     return 2.0 * pts.T - 1.0, 4.0 * w
 
 
@@ -97,16 +102,18 @@ def _membrane_at(local: np.ndarray, pts: np.ndarray, w: np.ndarray):
 def quad_membrane(local, thickness, E, nu, drilling: float) -> np.ndarray:
     """Membrane stiffness ``(n, 12, 12)``, DOF ``(u, v, theta_z)`` per node.
 
-    Strain energy with the 2 x 2 rule; the drilling penalty at the centre
-    plus ``FULL_PENALTY_FRACTION`` of it with the 2 x 2 rule, which removes the
-    spurious zero-energy modes the one-point penalty leaves while keeping the
-    in-plane response insensitive to ``gamma``.
+    Strain energy with the 3 x 3 rule (exact on parallelograms; 2 x 2 would
+    leave the zero-energy mode of the reduced-integrated 8-node serendipity
+    field on rectangles and parallelograms).  The drilling penalty at the
+    centre: one constraint per element, which removes the equal-rotation mode
+    and keeps the in-plane response insensitive to ``gamma`` (a 2 x 2 penalty
+    over-constrains the edge modes and stiffens the element as ``gamma``
+    grows).
     """
     au, av = edge_coefficients(local, _EDGES)
-    shape, grad, edge_grad, wdet = _membrane_at(local, *gauss_2x2())
+    _, grad, edge_grad, wdet = _membrane_at(local, *gauss_3x3())
     k = membrane_strain_stiffness(grad, edge_grad, au, av, wdet, thickness, E, nu)
     gamma_t = drilling * E / (2.0 * (1.0 + nu)) * thickness
-    k += FULL_PENALTY_FRACTION * drilling_penalty(shape, grad, edge_grad, au, av, wdet, gamma_t)
     shape, grad, edge_grad, wdet = _membrane_at(local, np.zeros((1, 2)), np.array([4.0]))
     k += drilling_penalty(shape, grad, edge_grad, au, av, wdet, gamma_t)
     return k
