@@ -144,6 +144,18 @@ def require_excitation(model: LumpedModel) -> Excitation:
     return model.excitation
 
 
+#: Names a response point may not take: the centroid's and the JSON report's keys.
+RESERVED_NAMES = ("centroid", "model", "frequencies_hz", "dof_names", "weightings")
+
+
+def check_point_names(model: LumpedModel) -> None:
+    """Reject point names that clash with the centroid or the report's keys."""
+    for point in model.points:
+        if point.name in RESERVED_NAMES:
+            raise ModelError(f"{model.source or 'model'}: point name {point.name!r} is "
+                             f"reserved (reserved: {', '.join(RESERVED_NAMES)})")
+
+
 def summarise(
     name: str, frequencies: np.ndarray, psd: np.ndarray, weightings: tuple[str, ...]
 ) -> LocationResponse:
@@ -169,6 +181,7 @@ def random_response(model: LumpedModel, excitation: Excitation | None = None) ->
     RandomResponse
     """
     exc = require_excitation(model) if excitation is None else excitation
+    check_point_names(model)
     f = exc.frequencies
     fr = frequency_response(model, exc.base_inputs, f)
     S_in = input_spectral_matrix(exc, mount_longitudinal(model))

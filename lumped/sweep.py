@@ -5,7 +5,8 @@ Cartesian product, always preceded by the unchanged model ("baseline").  Keys:
 
 ``mounts.<name-or-group>.stiffness_scale``
     Multiply the translational and rotational stiffness of the mounts whose name
-    or group is ``<name-or-group>`` (> 0).  The hysteretic part follows (eta k).
+    or group is ``<name-or-group>`` (``*``: every mount) (> 0).  The hysteretic
+    part follows (eta k).
 ``mounts.<name-or-group>.damping_scale``
     Multiply their viscous and rotational damping (>= 0).
 ``layout.front_half_spacing``
@@ -18,6 +19,10 @@ Cartesian product, always preceded by the unchanged model ("baseline").  Keys:
     ``layout.rear_half_spacing``) with half its stiffness and damping each; base
     inputs at the split mount are copied to both halves as fully coherent inputs
     (the two halves sit on one bracket), so ``g -> 0`` gives back the 3-point model.
+``layout.split_coherent``
+    1 (default) or 0: with 0 the inputs copied to the two rear halves are
+    uncorrelated, as the thesis assumed for its Table 6.4 (same PSD at supports 3
+    and 4, cross-spectra ignored).
 ``layout.rear_half_spacing``
     ``g`` [m]: the two mounts of group ``rear`` move to lateral ``c +/- g``.
 
@@ -53,7 +58,9 @@ from lumped.random import (
 
 _SCALES = {"stiffness_scale": ("stiffness", "rotational_stiffness"),
            "damping_scale": ("damping", "rotational_damping")}
-_LAYOUT = ("front_half_spacing", "rear_half_spacing", "points")
+_LAYOUT = ("front_half_spacing", "rear_half_spacing", "points", "split_coherent")
+#: Frequency-variant pairs solved at once (bounds memory: ~1 kB per pair).
+PAIRS_PER_BATCH = 200_000
 
 
 @dataclass(frozen=True)
@@ -102,8 +109,14 @@ def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedMod
                              "stiffness_scale|damping_scale or layout."
                              + "|".join(_LAYOUT))
     layout = {k[len("layout."):]: v for k, v in assignment.items() if k.startswith("layout.")}
+    coherent = layout.get("split_coherent", 1.0)
+    if coherent not in (0.0, 1.0):
+        raise ModelError(f"--set layout.split_coherent: expected 0 or 1, found {coherent:g}")
     if "points" in layout:
-        model = _points(model, layout["points"], "rear_half_spacing" in layout)
+        model = _points(model, layout["points"], "rear_half_spacing" in layout,
+                        bool(coherent))
+    elif "split_coherent" in layout:
+        raise ModelError("--set layout.split_coherent: only with layout.points=4")
     if "rear_half_spacing" in layout:
         model = _spread(model, "rear", layout["rear_half_spacing"], "layout.rear_half_spacing")
     if "front_half_spacing" in layout:
@@ -118,7 +131,7 @@ def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
         raise ModelError(f"--set {key}: unknown key; expected mounts.<name-or-group>."
                          "stiffness_scale or mounts.<name-or-group>.damping_scale")
     target, field = parts[1], parts[2]
-    chosen = [m for m in model.mounts if target in (m.name, m.group)]
+    chosen = [m for m in model.mounts if target in (m.name, m.group, "*")]
     if not chosen:
         raise ModelError(f"--set {key}: no mount or group named {target!r}; mounts are "
                          + ", ".join(model.mount_names))
@@ -127,7 +140,7 @@ def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
     fields = _SCALES[field]
 
     def change(m: Mount) -> Mount:
-        if target not in (m.name, m.group):
+        if target not in (m.name, m.group, "*"):
             return m
         return m.replace(**{f: value * getattr(m, f) for f in fields})
 
@@ -169,7 +182,8 @@ def _spread(model: LumpedModel, group: str, half: float, key: str) -> LumpedMode
     return model.map_mounts(change)
 
 
-def _points(model: LumpedModel, value: float, spacing_given: bool) -> LumpedModel:
+def _points(model: LumpedModel, value: float, spacing_given: bool,
+            coherent: bool) -> LumpedModel:
     n = len(model.mounts)
     if value not in (3.0, 4.0):
         raise ModelError(f"--set layout.points: expected 3 or 4, found {value:g}")
@@ -183,12 +197,13 @@ def _points(model: LumpedModel, value: float, spacing_given: bool) -> LumpedMode
     if not spacing_given:
         raise ModelError("--set layout.points=4: also set layout.rear_half_spacing "
                          "(the lateral half distance g of the two rear mounts)")
-    return split_mount(model, rear[0].name)
+    return split_mount(model, rear[0].name, coherent)
 
 
-def split_mount(model: LumpedModel, name: str) -> LumpedModel:
+def split_mount(model: LumpedModel, name: str, coherent: bool = True) -> LumpedModel:
     """Replace mount ``name`` by two halves ``name-1``, ``name-2`` at its position
-    (half stiffness and damping each); its base inputs become coherent pairs."""
+    (half stiffness and damping each); its base inputs are copied to both halves,
+    as coherent pairs or (``coherent=False``) as uncorrelated inputs."""
     old = model.mount(name)
     half = {f: 0.5 * getattr(old, f) for f in ("stiffness", "damping", "rotational_stiffness",
                                                "rotational_damping")}
@@ -198,18 +213,21 @@ def split_mount(model: LumpedModel, name: str) -> LumpedModel:
         mounts.extend(pair if m.name == name else (m,))
     new = model.replace_mounts(mounts)
     if isinstance(model.excitation, Excitation):
-        new = new.replace(excitation=_split_inputs(model.excitation, name))
+        new = new.replace(excitation=_split_inputs(model.excitation, name, coherent))
     return new
 
 
-def _split_inputs(exc: Excitation, name: str) -> Excitation:
+def _split_inputs(exc: Excitation, name: str, coherent: bool) -> Excitation:
     inputs: list[ExcitationInput] = []
     for item in exc.inputs:
         if item.mount != name:
             inputs.append(item)
             continue
-        track = item.track if item.track is not None else f"{name}/{item.direction} (split)"
-        delay = item.delay if item.track is not None else 0.0
+        track, delay = item.track, item.delay
+        if not coherent:
+            track, delay = None, None
+        elif track is None:
+            track, delay = f"{name}/{item.direction} (split)", 0.0
         for suffix in ("-1", "-2"):
             inputs.append(ExcitationInput(f"{name}{suffix}", item.direction, item.psd,
                                           track, delay, item.key))
@@ -270,10 +288,26 @@ def run_sweep(
     settings: Sequence[Setting],
     location: str = "centroid",
     progress: Progress = no_progress,
-    chunk: int = 256,
+    chunk: int | None = None,
 ) -> SweepResult:
-    """Evaluate every variant of ``settings`` at ``location`` (centroid or a point name)."""
-    require_excitation(model)
+    """Evaluate every variant of ``settings`` at ``location`` (centroid or a point name).
+
+    Parameters
+    ----------
+    model : LumpedModel
+        With an ``[excitation]``.
+    settings : sequence of Setting
+    location : str
+    progress : callable ``(done, total, label)``
+    chunk : int, optional
+        Variants solved per batch; default ``PAIRS_PER_BATCH // n_f``.
+
+    Returns
+    -------
+    SweepResult
+    """
+    exc = require_excitation(model)
+    chunk = chunk or max(1, PAIRS_PER_BATCH // exc.frequencies.size)
     if location != "centroid":
         try:
             model.point(location)

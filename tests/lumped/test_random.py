@@ -176,3 +176,10 @@ def test_bad_csv_row_names_file_and_line(tmp_path: Path) -> None:
     exc["inputs"][0]["file"] = "dec.csv"
     with pytest.raises(ModelError, match="increase strictly"):
         build_with_dir(br400_data(exc), tmp_path)
+
+
+def test_point_named_centroid_is_rejected() -> None:
+    data = br400_data(flat_excitation())
+    data["points"] = [{"name": "centroid", "position": [0.0, 0.0, 0.0]}]
+    with pytest.raises(ModelError, match="'centroid' is reserved"):
+        random_response(build(data))

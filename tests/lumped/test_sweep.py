@@ -140,3 +140,29 @@ def test_tables_list_every_variant(model) -> None:
     rows = list(csv.DictReader(io.StringIO(csv_text(result))))
     assert [r["mounts.rear.stiffness_scale"] for r in rows] == ["", "1.25", "1.5"]
     assert float(rows[2]["bounce RMS [m/s^2]"]) == pytest.approx(result.rms[2, 1], rel=1e-15)
+
+
+def test_uncorrelated_split_halves_the_rear_input_power(model) -> None:
+    # Two halves (k/2, c/2) at one point driven by uncorrelated copies of the rear inputs:
+    # each transmits H_rear / 2, so the rear inputs' share of every output PSD is halved
+    # (|H/2|^2 + |H/2|^2 = |H|^2 / 2), the front inputs' share is unchanged.
+    split = apply_variant(model, {"layout.points": 4.0, "layout.rear_half_spacing": 0.0,
+                                  "layout.split_coherent": 0.0})
+    exc = model.excitation
+    front = exc.replace(inputs=exc.inputs[:2])
+    rear = exc.replace(inputs=exc.inputs[2:])
+    psd_front = random_response(model, front).location("seat").psd
+    psd_rear = random_response(model, rear).location("seat").psd
+    got = random_response(split).location("seat").psd
+    assert np.allclose(got, psd_front + 0.5 * psd_rear, rtol=1e-9, atol=0)
+
+
+def test_star_scales_every_mount(model) -> None:
+    v = apply_variant(model, {"mounts.*.damping_scale": 2.0})
+    for old, new in zip(model.mounts, v.mounts):
+        assert np.array_equal(new.damping, 2.0 * old.damping)
+
+
+def test_split_coherent_needs_a_split(model) -> None:
+    with pytest.raises(ModelError, match=r"only with layout\.points=4"):
+        apply_variant(model, {"layout.split_coherent": 0.0})
