@@ -78,10 +78,12 @@ def test_orientation_only_matters_through_its_xy_plane() -> None:
     xyz, orient = _random_elements(3, seed=3)
     x_hat = xyz[:, 1] - xyz[:, 0]
     scaled = 3.7 * orient + 2.1 * x_hat  # same local x-y plane, same sense of y
-    np.testing.assert_allclose(beam_stiffness(xyz, scaled, SECTION, E, G),
-                               beam_stiffness(xyz, orient, SECTION, E, G), rtol=1e-12, atol=1e-3)
+    a = beam_stiffness(xyz, orient, SECTION, E, G)
+    # entries up to ~1e9: agreement to rounding (1e-12 relative to the largest)
+    np.testing.assert_allclose(beam_stiffness(xyz, scaled, SECTION, E, G), a, rtol=1e-12,
+                               atol=1e-12 * np.abs(a).max())
     _, axes = beam_frames(xyz, orient)
-    np.testing.assert_allclose(axes @ axes.transpose(0, 2, 1), np.broadcast_to(np.eye(3), (3, 3, 3)),
+    np.testing.assert_allclose(axes @ axes.transpose(0, 2, 1), np.tile(np.eye(3), (3, 1, 1)),
                                atol=1e-14)
     np.testing.assert_allclose(np.linalg.det(axes), 1.0, rtol=1e-14)
 
