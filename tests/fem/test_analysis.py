@@ -1,0 +1,144 @@
+"""Modal analysis driver: zero modes, mechanisms, closed-form spring-mass systems."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fe_builders import box_mesh, plate_grid, write_inp, write_toml
+
+from cabdyn.errors import ModelError
+from fem.analysis import modal_analysis
+from fem.loader import load_fe_model
+
+STEEL = """
+[materials.steel]
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+density = 7850.0
+"""
+
+
+def _box_model(tmp_path):
+    nodes, quads, _, lines = box_mesh(1.0, 0.8, 1.2, 4)
+    write_inp(tmp_path / "box.inp", nodes, [("quad", quads), ("line", lines)],
+              {"skin": [np.arange(len(quads)), np.empty(0, int)],
+               "edges": [np.empty(0, int), np.arange(len(lines))]})
+    return write_toml(tmp_path / "box.toml", f"""
+[mesh]
+file = "box.inp"
+{STEEL}
+[[shells]]
+set = "skin"
+material = "steel"
+thickness = 0.002
+[[beams]]
+set = "edges"
+material = "steel"
+section = {{ shape = "round_tube", diameter = 0.03, wall = 0.002 }}
+orientation = [1.0, 0.4, 0.7]
+[[point_masses]]
+position = [0.5, 0.0, 0.6]
+mass = 50.0
+[modes]
+count = 10
+""")
+
+
+def test_free_box_has_exactly_six_zero_modes(tmp_path):
+    res = modal_analysis(load_fe_model(_box_model(tmp_path)))
+    assert res.zero_modes == 6 and res.expected_zero_modes == 6 and res.mechanism is None
+    assert len(res.frequencies_hz) == 10
+    assert np.all(np.diff(res.frequencies_hz) >= 0)
+    # the first elastic mode of a 2 mm steel box of about 1 m is some Hz, far above 1e-2 Hz
+    assert res.frequencies_hz[5] < 1e-2 < 1.0 < res.frequencies_hz[6]
+    # the 6 rigid modes span the rigid-body motions: 100 % effective mass in every direction
+    np.testing.assert_allclose(res.effective_mass_pct[:6].sum(axis=0), 100.0, rtol=1e-8)
+    # elastic modes of a free body carry no net momentum
+    assert np.abs(res.effective_mass_pct[6:]).max() < 1e-6
+    assert res.shapes.shape == (res.ndof_total, 10) and res.ndof == res.ndof_total
+
+
+def _two_plates(tmp_path, extra=""):
+    p1, q1 = plate_grid(1.0, 1.0, 2, 2)
+    p2, q2 = plate_grid(0.5, 0.5, 1, 1, z=0.3)
+    pts = np.vstack([p1, p2])
+    write_inp(tmp_path / "two.inp", pts, [("quad", np.vstack([q1, q2 + len(p1)]))],
+              {"big": [np.arange(4)], "loose": [np.array([4])]})
+    return write_toml(tmp_path / "two.toml", f"""
+[mesh]
+file = "two.inp"
+{STEEL}
+[[shells]]
+set = "big"
+material = "steel"
+thickness = 0.002
+[[shells]]
+set = "loose"
+material = "steel"
+thickness = 0.002
+{extra}""")
+
+
+def test_unconnected_part_reported_with_its_nodes_and_set(tmp_path):
+    model = load_fe_model(_two_plates(tmp_path))
+    with pytest.raises(ModelError, match=r"separate parts.*'loose'") as info:
+        modal_analysis(model, 14)
+    assert "9, 10, 11, 12" in str(info.value)          # the small plate's nodes
+    res = modal_analysis(model, 14, strict=False)
+    assert res.zero_modes == 12                         # 6 per free part
+    np.testing.assert_array_equal(res.mechanism.nodes, [9, 10, 11, 12])
+    assert res.mechanism.sets == ("loose",)
+
+
+def test_missing_restraint_of_supported_model_reported(tmp_path):
+    """One plate pinned at a single node can still rotate about it: 3 zero modes."""
+    pts, quads = plate_grid(1.0, 1.0, 2, 2)
+    write_inp(tmp_path / "p.inp", pts, [("quad", quads)], {"plate": [np.arange(4)]},
+              {"pin": np.array([0])})
+    path = write_toml(tmp_path / "p.toml", f"""
+[mesh]
+file = "p.inp"
+{STEEL}
+[[shells]]
+set = "plate"
+material = "steel"
+thickness = 0.002
+[[supports]]
+set = "pin"
+dofs = ["ux", "uy", "uz"]
+""")
+    with pytest.raises(ModelError, match="3 zero-frequency modes, expected 0"):
+        modal_analysis(load_fe_model(path), 6)
+    res = modal_analysis(load_fe_model(path), 6, strict=False)
+    assert res.zero_modes == 3 and res.mechanism.extra_modes == 3
+    assert "plate" in res.mechanism.sets
+
+
+def test_mass_on_springs_closed_form(tmp_path):
+    """A point mass with inertia on one grounded 6-component spring (a 2-node rigid bar)."""
+    m, J = 12.0, np.diag([0.3, 0.5, 0.7])
+    k = np.array([3e4, 5e4, 7e4])
+    kr = np.array([90.0, 110.0, 130.0])
+    pts = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    write_inp(tmp_path / "bar.inp", pts, [("line", np.array([[0, 1]]))], {"bar": [np.array([0])]})
+    path = write_toml(tmp_path / "sdof.toml", f"""
+[mesh]
+file = "bar.inp"
+[[rigid_links]]
+set = "bar"
+reference = [0.0, 0.0, 0.0]
+[[point_masses]]
+position = [0.0, 0.0, 0.0]
+mass = {m}
+inertia = {J.tolist()}
+[[mounts]]
+name = "m"
+position = [0.0, 0.0, 0.0]
+stiffness = {k.tolist()}
+rotational_stiffness = {kr.tolist()}
+""")
+    res = modal_analysis(load_fe_model(path), 6)
+    expected = np.sort(np.r_[np.sqrt(k / m), np.sqrt(kr / np.diag(J))]) / (2 * np.pi)
+    np.testing.assert_allclose(res.frequencies_hz, expected, rtol=1e-10)  # 6 x 6 dense solve
+    # each mode is one direction: effective mass 100 % of that direction
+    np.testing.assert_allclose(np.sort(res.effective_mass_pct.max(axis=1)), 100.0, rtol=1e-9)
