@@ -20,6 +20,7 @@ from cabdyn.errors import ModelError
 COMMAND_MODULES: tuple[str, ...] = (
     "cabdyn.cli_lumped",
     "cabdyn.cli_fem",
+    "cabdyn.cli_xcheck",
 )
 
 

@@ -14,7 +14,7 @@ the same input gives the same image.  pyvista is imported lazily.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +67,7 @@ class ModeSet:
     frequencies_hz: np.ndarray
     labels: tuple[str, ...]
     numbers: np.ndarray
-    axes: AxisLabels = AxisLabels()
+    axes: AxisLabels = field(default_factory=AxisLabels)
     rotations: np.ndarray | None = None
 
     @property
@@ -207,10 +207,14 @@ class Canvas:
             self._warm = True
             self.image(modes, i, view, phase, font_size)
         pl = self.plotter
-        pl.clear_actors()
-        for name in list(pl.scalar_bars.keys()):
-            pl.remove_scalar_bar(name)
-        _draw(self.pv, pl, modes, i, view, phase=phase, font_size=font_size)
+        pl.suppress_rendering = True  # one render per image, not one per actor
+        try:
+            pl.clear_actors()
+            for name in list(pl.scalar_bars.keys()):
+                pl.remove_scalar_bar(name)
+            _draw(self.pv, pl, modes, i, view, phase=phase, font_size=font_size)
+        finally:
+            pl.suppress_rendering = False
         pl.render()
         return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
 

@@ -1,0 +1,170 @@
+"""``cabdyn compare | render | run``: the FE-lumped cross-check from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``compare``, ``render`` and ``run`` commands to ``subparsers``."""
+    p = subparsers.add_parser(
+        "compare", help="cross-check the FE modes of a cab with its lumped model",
+        description="FE mass properties -> lumped model; FE modes projected on the rigid-body "
+                    "DOF; MAC matrix; one-to-one pairing; frequency errors.")
+    p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
+    _common(p)
+    p.set_defaults(handler=run_compare)
+
+    p = subparsers.add_parser(
+        "render", help="render FE mode shapes to PNG files (off-screen)",
+        description="Isometric, front, side and top views and a four-view sheet per mode.")
+    p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--modes", type=_positive_int, default=None, metavar="N",
+                   help="render the first N FE modes (default: the paired mount modes and "
+                        "the first structural ones)")
+    p.add_argument("--gif", action="store_true", help="also write an animated GIF per mode")
+    _common(p)
+    p.set_defaults(handler=run_render)
+
+    p = subparsers.add_parser(
+        "run", help="the whole cross-check pipeline with images, ParaView files and report",
+        description="Mass properties, FE modes, lumped modes, cross-check, images, ParaView "
+                    "files and an HTML/Markdown report; on the built-in BR-400 cab when FILE "
+                    "is omitted.  All files are written or none.")
+    p.add_argument("model", metavar="FILE", nargs="?", default=None,
+                   help="FE model file (TOML); default: the built-in BR-400 cab")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--gif", action="store_true", help="also write an animated GIF per mode")
+    p.add_argument("--thesis", action=argparse.BooleanOptionalAction, default=None,
+                   help="show the thesis's BR-400 values in the report (default: only for "
+                        "the built-in cab)")
+    _common(p, threshold=False)
+    p.set_defaults(handler=run_run)
+
+
+def _common(p: argparse.ArgumentParser, threshold: bool = True) -> None:
+    p.add_argument("--stiffen", type=_positive_float, default=1.0, metavar="FACTOR",
+                   help="scale every Young's and shear modulus of the cab (stiff-cab limit "
+                        "study, e.g. 1e5)")
+    if threshold:
+        p.add_argument("--threshold", type=_fraction, default=None, metavar="F",
+                       help="rigid fraction above which FE modes may be paired (default 0.5)")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if not (value > 0.0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, found {text}")
+    return value
+
+
+def _fraction(text: str) -> float:
+    value = _positive_float(text)
+    if value >= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), found {text}")
+    return value
+
+
+def _analyse(args: argparse.Namespace, progress: Any = None):
+    from cabdyn.crosscheck import RIGID_THRESHOLD
+    from cabdyn.pipeline import analyse
+    from cabdyn.progress import no_progress
+
+    threshold = getattr(args, "threshold", None) or RIGID_THRESHOLD
+    return analyse(args.model, stiffness_scale=args.stiffen, threshold=threshold,
+                   progress=progress or no_progress)
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """``cabdyn compare FILE [--json]``."""
+    from cabdyn.outputs import dump_json
+
+    result = _analyse(args)
+    if args.json:
+        print(dump_json(result.as_dict()))
+        return 0
+    print(comparison_table(result))
+    return 0
+
+
+def comparison_table(result: Any) -> str:
+    """The pairing as a plain-text table (lumped vs FE, error, MAC, rigid fraction)."""
+    c = result.comparison
+    m = result.mass
+    lines = [f"mass {m.mass_kg:.2f} kg, centroid "
+             + ", ".join(f"{v:.4f}" for v in m.centroid_m) + " m",
+             f"{'lumped':>6} {'motion':<22} {'f [Hz]':>8} {'FE':>4} {'f [Hz]':>8} "
+             f"{'err [%]':>8} {'MAC':>6} {'rigid':>6}"]
+    by = {p.lumped: p for p in c.pairs}
+    for i, f in enumerate(c.lumped_frequencies_hz):
+        head = f"{i + 1:>6} {result.lumped_modes.dominant[i]:<22} {f:>8.3f}"
+        p = by.get(i)
+        if p is None:
+            lines.append(head + "  unpaired")
+            continue
+        lines.append(head + f" {p.fe + 1:>4} {c.fe_frequencies_hz[p.fe]:>8.3f} "
+                     f"{p.frequency_error_pct:>8.2f} {p.mac:>6.3f} "
+                     f"{c.rigid_fraction[p.fe]:>6.3f}")
+    structural = ", ".join(str(j + 1) for j in c.structural) or "none"
+    lines.append(f"structural FE modes: {structural}")
+    return "\n".join(lines)
+
+
+def run_render(args: argparse.Namespace) -> int:
+    """``cabdyn render FILE --out DIR [--modes N] [--gif]``."""
+    import numpy as np
+
+    from cabdyn.outputs import staged_directory
+    from cabdyn.progress import stderr_progress
+    from cabdyn.render import render_modes
+
+    result = _analyse(args)
+    n_fe = len(result.fe_modes.frequencies_hz)
+    if args.modes is None:
+        idx = result.rendered_modes()
+    else:
+        idx = np.arange(min(args.modes, n_fe))
+    out = Path(args.out)
+    with staged_directory(out) as stage:
+        files = render_modes(result.mode_set(idx), stage, gif=args.gif,
+                             progress=stderr_progress())
+        names = [p.relative_to(stage) for p in files]
+    for name in names:
+        print(out / name)
+    return 0
+
+
+def run_run(args: argparse.Namespace) -> int:
+    """``cabdyn run [FILE] --out DIR``."""
+    import time
+
+    from cabdyn.pipeline import run
+    from cabdyn.progress import stderr_progress
+
+    start = time.monotonic()
+    result, written = run(args.model, args.out, stiffness_scale=args.stiffen, gif=args.gif,
+                          thesis=args.thesis, progress=stderr_progress())
+    print(comparison_table(result))
+    print(f"{len(written.files)} files in {written.out} ({time.monotonic() - start:.1f} s); "
+          f"report: {Path(written.out) / 'report.html'}")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,102 @@
+"""From a finite-element cab model to the 6-DOF lumped model it implies.
+
+The FE mass matrix gives the cab's mass, centroid and inertia tensor about
+the centroid (:func:`fem.massprops.mass_properties`); together with the FE
+model's own mounts (the same :class:`lumped.model.Mount` data, acting at the
+same positions) they make a :class:`lumped.model.LumpedModel` whose reference
+point is the FE centroid.  In the limit of an infinitely stiff cab the FE
+modes of the cab on its mounts are exactly the modes of this lumped model.
+
+:func:`scale_stiffness` makes the stiff-cab model of that limit study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from cabdyn.errors import ModelError
+from fem.massprops import MassProperties, mass_properties
+from fem.model import FEModel, Material
+from fem.system import FESystem, build_system
+from lumped.model import LumpedModel, RigidBody
+
+
+def rigid_body(props: MassProperties) -> RigidBody:
+    """The rigid body with the FE model's mass, centroid and inertia about the centroid."""
+    return RigidBody(mass=props.mass_kg, centroid=props.centroid_m, inertia=props.inertia_kgm2)
+
+
+def lumped_from_fe(
+    model: FEModel,
+    system: FESystem | None = None,
+    props: MassProperties | None = None,
+) -> LumpedModel:
+    """The lumped model of ``model``: its FE mass properties on its own mounts.
+
+    Parameters
+    ----------
+    model : FEModel
+    system : FESystem, optional
+        The assembled matrices of ``model`` (built when omitted).
+    props : MassProperties, optional
+        Mass properties from ``system.M`` (computed when omitted).
+
+    Returns
+    -------
+    LumpedModel
+        Reference point (centroid) = the FE centroid; mounts, response points
+        and axis labels from the FE model.
+
+    Raises
+    ------
+    ModelError
+        The FE model has no mounts, or no mass.
+    """
+    name = model.source or model.mesh.source
+    if not model.mounts:
+        raise ModelError(f"{name}: the FE model has no [[mounts]]; the cross-check needs "
+                         "the cab on its mounts")
+    if props is None:
+        system = system or build_system(model)
+        props = mass_properties(system.M, system.coords)
+    if not props.mass_kg > 0.0:
+        raise ModelError(f"{name}: the FE model has no mass (found {props.mass_kg} kg)")
+    return LumpedModel(
+        body=rigid_body(props),
+        mounts=tuple(m.mount for m in model.mounts),
+        points=model.points,
+        axes=model.axes,
+        source=model.source,
+    )
+
+
+def scale_stiffness(model: FEModel, factor: float) -> FEModel:
+    """A copy of ``model`` with every structural material ``factor`` times stiffer.
+
+    Young's and shear moduli of every material (shells and beams) are scaled;
+    densities, mounts, masses and geometry are unchanged, so mass properties
+    and the lumped model stay the same while the cab's own modes move up by
+    ``sqrt(factor)``.
+
+    Parameters
+    ----------
+    model : FEModel
+    factor : float
+        Positive scale of the moduli (``1e5`` for the stiff-cab limit).
+
+    Raises
+    ------
+    ModelError
+        ``factor`` is not a positive finite number.
+    """
+    if not (factor > 0.0 and factor < float("inf")):
+        raise ModelError(f"stiffness scale: expected a positive finite number, found {factor}")
+
+    def stiffer(m: Material) -> Material:
+        return dataclasses.replace(m, youngs_modulus=m.youngs_modulus * factor,
+                                   shear_modulus=m.shear_modulus * factor)
+
+    shells = tuple(dataclasses.replace(s, material=stiffer(s.material)) for s in model.shells)
+    beams = tuple(dataclasses.replace(b, material=stiffer(b.material)) for b in model.beams)
+    materials = {k: stiffer(m) for k, m in model.materials.items()}
+    return dataclasses.replace(model, shells=shells, beams=beams, materials=materials)

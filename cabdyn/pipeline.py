@@ -1,0 +1,269 @@
+"""The whole cross-check run: FE model -> mass properties -> lumped model ->
+modes of both -> correlation -> images, ParaView files and report.
+
+:func:`analyse` computes (no files); :func:`write_outputs` writes every file
+of a run into a directory, all or nothing (:func:`cabdyn.outputs.staged_directory`);
+:func:`run` does both.  Progress goes to an optional ``progress(done, total,
+label)`` callback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from cabdyn.crosscheck import RIGID_THRESHOLD, Comparison, compare
+from cabdyn.fe_to_lumped import lumped_from_fe, scale_stiffness
+from cabdyn.outputs import dump_json, staged_directory
+from cabdyn.progress import Progress, no_progress
+from cabdyn.render import ModeSet
+from fem.analysis import FEModes, modal_analysis
+from fem.loader import load_fe_model
+from fem.massprops import MassProperties, mass_properties
+from fem.model import FEModel
+from fem.rigid import rigid_body_vectors
+from fem.system import FESystem, build_system
+from lumped.model import LumpedModel
+from lumped.modes import Modes, dominant_labels, energy_distribution, undamped_modes
+
+#: FE modes computed at first; doubled until six modes pass the rigid threshold.
+DEFAULT_FE_MODES = 24
+#: Upper limit of that search.
+MAX_FE_MODES = 192
+#: Structural modes rendered in a run besides the paired (mount) modes.
+STRUCTURAL_RENDERED = 2
+_STEPS = 6
+
+
+def builtin_model_path() -> Path:
+    """The BR-400 cab model file shipped in the ``meshes`` package."""
+    return Path(str(resources.files("meshes") / "br400" / "cab.toml"))
+
+
+@dataclass(frozen=True, eq=False)
+class CrossCheck:
+    """Everything computed by a cross-check run.
+
+    Attributes
+    ----------
+    model : FEModel
+        The analysed model (after any stiffness scaling).
+    system : FESystem
+    mass : MassProperties
+    lumped : LumpedModel
+        FE mass properties on the FE model's mounts.
+    lumped_modes : Modes
+    fe_modes : FEModes
+    comparison : Comparison
+    fe_labels : tuple of str
+        Dominant rigid-body motion of each FE mode, or ``"structural"``.
+    stiffness_scale : float
+        Factor applied to the moduli (1 = as modelled).
+    """
+
+    model: FEModel
+    system: FESystem
+    mass: MassProperties
+    lumped: LumpedModel
+    lumped_modes: Modes
+    fe_modes: FEModes
+    comparison: Comparison
+    fe_labels: tuple[str, ...]
+    stiffness_scale: float = 1.0
+
+    def mode_set(self, indices: np.ndarray | None = None) -> ModeSet:
+        """FE modes (all, or ``indices``) on the mesh, for drawing and export."""
+        idx = np.arange(len(self.fe_modes.frequencies_hz)) if indices is None else indices
+        idx = np.asarray(idx, dtype=int)
+        n = self.model.n_nodes
+        shapes = self.fe_modes.shapes[:, idx].T.reshape(len(idx), n, 6)
+        cells = tuple((b.type, b.conn) for b in self.model.mesh.blocks)
+        return ModeSet(points=self.model.coords, cells=cells,
+                       displacements=shapes[:, :, :3], rotations=shapes[:, :, 3:],
+                       frequencies_hz=self.fe_modes.frequencies_hz[idx],
+                       labels=tuple(self.fe_labels[i] for i in idx), numbers=idx + 1,
+                       axes=self.model.axes)
+
+    def rendered_modes(self, structural: int = STRUCTURAL_RENDERED) -> np.ndarray:
+        """FE modes shown in a run: the paired ones and the first ``structural`` others."""
+        paired = self.comparison.paired_fe
+        others = np.setdiff1d(self.comparison.structural, paired)[:structural]
+        return np.unique(np.concatenate([paired, others])).astype(int)
+
+    def as_dict(self) -> dict:
+        """Plain data for JSON: mass properties, both mode sets and the correlation."""
+        out = self.comparison.as_dict()
+        out.update({
+            "model": str(self.model.source or self.model.mesh.source),
+            "stiffness_scale": self.stiffness_scale,
+            "mass_properties": self.mass.to_dict(),
+            "lumped_dominant": list(self.lumped_modes.dominant),
+            "lumped_shapes": self.lumped_modes.shapes.T,
+            "fe_dominant": list(self.fe_labels),
+            "fe_effective_mass_pct": self.fe_modes.effective_mass_pct,
+        })
+        return out
+
+
+def analyse(
+    source: str | Path | FEModel,
+    *,
+    stiffness_scale: float = 1.0,
+    count: int | None = None,
+    threshold: float = RIGID_THRESHOLD,
+    progress: Progress = no_progress,
+) -> CrossCheck:
+    """Mass properties, lumped modes, FE modes and their correlation.
+
+    Parameters
+    ----------
+    source : path or FEModel
+        The FE model file (TOML) or an already loaded model.
+    stiffness_scale : float
+        Factor on every Young's and shear modulus (:func:`scale_stiffness`).
+    count : int, optional
+        FE modes to compute; by default :data:`DEFAULT_FE_MODES`, doubled (up to
+        :data:`MAX_FE_MODES`) until six modes have a rigid fraction above
+        ``threshold``.
+    threshold : float
+        Rigid fraction above which an FE mode may be paired with a lumped mode.
+    progress : callable
+
+    Returns
+    -------
+    CrossCheck
+    """
+    model = source if isinstance(source, FEModel) else load_fe_model(source)
+    progress(0, _STEPS, "reading and assembling the FE model")
+    if stiffness_scale != 1.0:
+        model = scale_stiffness(model, stiffness_scale)
+    system = build_system(model)
+    parts = getattr(system, "mass_parts", None)
+    mass = mass_properties(system.M, system.coords, parts)
+    progress(1, _STEPS, "lumped model and its modes")
+    lumped = lumped_from_fe(model, system, mass)
+    lmodes = undamped_modes(lumped)
+    R = rigid_body_vectors(system.coords, mass.centroid_m)
+    wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
+    while True:
+        progress(2, _STEPS, f"FE modes ({wanted})")
+        fe = modal_analysis(model, wanted, system=system)
+        comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
+                             fe.shapes, system.M, R, threshold)
+        enough = len(comparison.pairs) >= len(lmodes.frequencies_hz)
+        if count or enough or wanted >= MAX_FE_MODES or wanted >= system.ndof // 2:
+            break
+        wanted *= 2
+    progress(3, _STEPS, "cross-check")
+    labels = fe_mode_labels(comparison, lumped)
+    return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels,
+                      stiffness_scale)
+
+
+def fe_mode_labels(comparison: Comparison, lumped: LumpedModel) -> tuple[str, ...]:
+    """Dominant rigid motion of each FE mode (as for lumped modes), else ``"structural"``."""
+    proj = comparison.projection
+    energy = energy_distribution(proj.q, proj.M_r)
+    rigid = dominant_labels(np.nan_to_num(energy), lumped.axes)
+    return tuple(r if f > comparison.threshold else "structural"
+                 for r, f in zip(rigid, proj.rigid_fraction))
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Files written by :func:`run` (relative to the output directory)."""
+
+    out: Path
+    files: tuple[Path, ...]
+
+
+def write_outputs(
+    result: CrossCheck,
+    out: str | Path,
+    *,
+    thesis: bool = False,
+    gif: bool = False,
+    render_indices: np.ndarray | None = None,
+    progress: Progress = no_progress,
+) -> RunResult:
+    """Write results JSON, charts, mode images, ParaView files and the report.
+
+    Everything is staged and moved into ``out`` only when all files exist.
+
+    Parameters
+    ----------
+    result : CrossCheck
+    out : str or Path
+    thesis : bool
+        Add the thesis's published values (BR-400) to the report.
+    gif : bool
+        Also write an animated GIF per rendered mode.
+    render_indices : (k,) int, optional
+        FE modes to render (default :meth:`CrossCheck.rendered_modes`).
+    progress : callable
+    """
+    from cabdyn import export, plots, render, report
+
+    out = Path(out)
+    with staged_directory(out) as stage:
+        (stage / "results.json").write_text(dump_json(result.as_dict()) + "\n")
+        charts = _charts(result, stage, plots, thesis)
+        progress(4, _STEPS, "rendering mode shapes")
+        idx = result.rendered_modes() if render_indices is None else render_indices
+        images = render.render_modes(result.mode_set(idx), stage / "modes", gif=gif,
+                                     progress=progress)
+        progress(5, _STEPS, "ParaView files and report")
+        (stage / "paraview").mkdir()
+        every = result.mode_set()
+        export.write_xdmf(every, stage / "paraview" / "modes.xdmf")
+        export.write_vtu(every, stage / "paraview" / "modes.vtu")
+        report.write_reports(result, stage, charts=charts,
+                             images=[p.relative_to(stage) for p in images], thesis=thesis)
+        files = tuple(sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file()))
+        progress(_STEPS, _STEPS, "done")
+    return RunResult(out, files)
+
+
+def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, Path]:
+    c = result.comparison
+    fe_names = [f"{i + 1}" + ("" if f > c.threshold else "s")
+                for i, f in enumerate(c.rigid_fraction)]
+    lumped_names = [f"{i + 1} {d}" for i, d in enumerate(result.lumped_modes.dominant)]
+    pairs = [(p.lumped, p.fe) for p in c.pairs]
+    charts = {
+        "mac": plots.mac_heatmap(c.mac, stage / "mac.png", row_labels=lumped_names,
+                                 col_labels=fe_names, highlight=pairs),
+        "weighted_mac": plots.mac_heatmap(c.weighted_mac, stage / "mac_weighted.png",
+                                          row_labels=lumped_names, col_labels=fe_names,
+                                          highlight=pairs,
+                                          title="Mass-weighted MAC (lumped x FE)"),
+    }
+    from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ
+
+    reference = ({"thesis lumped": THESIS_LUMPED_HZ, "thesis FE": THESIS_FE_HZ}
+                 if thesis else None)
+    charts["frequencies"] = plots.frequency_chart(
+        c, stage / "frequencies.png", reference=reference,
+        labels=list(result.lumped_modes.dominant))
+    return {k: v.relative_to(stage) for k, v in charts.items()}
+
+
+def run(
+    source: str | Path | None,
+    out: str | Path,
+    *,
+    stiffness_scale: float = 1.0,
+    gif: bool = False,
+    thesis: bool | None = None,
+    progress: Progress = no_progress,
+) -> tuple[CrossCheck, RunResult]:
+    """The whole pipeline on ``source`` (the built-in BR-400 cab when ``None``)."""
+    builtin = source is None
+    path = builtin_model_path() if builtin else Path(source)
+    result = analyse(path, stiffness_scale=stiffness_scale, progress=progress)
+    files = write_outputs(result, out, thesis=builtin if thesis is None else thesis, gif=gif,
+                          progress=progress)
+    return result, files

@@ -1,0 +1,251 @@
+"""The cross-check report: one self-contained HTML file and a Markdown twin.
+
+The content is built once as a list of blocks (headings, paragraphs, tables,
+images) and rendered twice: to HTML with every image embedded as base64 (the
+file can be mailed on its own) and to Markdown with relative image links.
+With ``thesis=True`` the published BR-400 values are set beside the computed
+ones (thesis Tables 3.3, 4.1 and 4.4).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cabdyn.pipeline import CrossCheck
+
+#: Thesis Table 3.3: cab mass [kg] and centroid [m], ANSYS model and manufacturer.
+THESIS_MASS_KG = {"thesis FE (Table 3.3)": 623.18, "manufacturer (Table 3.3)": 719.0}
+THESIS_CENTROID_M = {"thesis FE (Table 3.3)": (1.10, 0.377, -0.831),
+                     "manufacturer (Table 3.3)": (1.10, 0.40, -0.838)}
+#: Thesis Table 4.1 (lumped model, undamped) and Table 4.4, in ascending order [Hz].
+THESIS_LUMPED_HZ = (2.50, 8.32, 8.42, 9.38, 15.02, 26.62)
+#: Thesis Tables 4.3 / 4.4 (ANSYS FE model, 10 master DOF) [Hz]; Table 4.4 prints the
+#: sixth as 20.0, Table 4.3 as 20.17.
+THESIS_FE_HZ = (2.50, 7.00, 7.60, 9.30, 12.20, 20.17)
+#: Thesis Table 4.1 / 4.4 dominant motions.
+THESIS_MOTIONS = ("lateral", "pitch + bounce", "roll", "yaw", "longitudinal",
+                  "pitch + longitudinal")
+
+
+@dataclass(frozen=True)
+class Block:
+    """One piece of the report: ``kind`` is heading, text, table or image."""
+
+    kind: str
+    text: str = ""
+    headers: tuple[str, ...] = ()
+    rows: tuple[tuple[str, ...], ...] = ()
+    path: Path | None = None
+
+
+def heading(text: str) -> Block:
+    """A section heading."""
+    return Block("heading", text)
+
+
+def paragraph(text: str) -> Block:
+    """A paragraph of plain text."""
+    return Block("text", text)
+
+
+def table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> Block:
+    """A table with string cells."""
+    return Block("table", headers=tuple(headers), rows=tuple(tuple(map(str, r)) for r in rows))
+
+
+def image(path: Path, caption: str) -> Block:
+    """An image (path relative to the report) with a caption."""
+    return Block("image", caption, path=Path(path))
+
+
+def _f(value: float, digits: int = 2) -> str:
+    return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def mass_section(result: CrossCheck, thesis: bool) -> list[Block]:
+    """Mass, centroid and inertia (thesis Table 3.3), with the breakdown by set."""
+    m = result.mass
+    rows = [("this model (FE mass matrix)", _f(m.mass_kg), *(_f(c, 3) for c in m.centroid_m))]
+    if thesis:
+        rows += [(name, _f(THESIS_MASS_KG[name]), *(_f(c, 3) for c in THESIS_CENTROID_M[name]))
+                 for name in THESIS_MASS_KG]
+    J = m.inertia_kgm2
+    blocks = [heading("Mass properties"),
+              table(("source", "mass [kg]", "Xc [m]", "Yc [m]", "Zc [m]"), rows),
+              paragraph("Inertia tensor about the centroid [kg m^2] (off-diagonal entries are "
+                        "-int x y dm): " + "; ".join(
+                            f"{a} {_f(J[i, j], 1)}" for a, (i, j) in
+                            zip(("Jxx", "Jyy", "Jzz", "Jxy", "Jyz", "Jxz"),
+                                ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))))
+                        + ". Principal moments: "
+                        + ", ".join(_f(v, 1) for v in m.principal_moments_kgm2) + ".")]
+    if m.by_set:
+        blocks.append(table(("contributor", "mass [kg]", "share [%]"),
+                            [(k, _f(v.mass_kg), _f(100 * v.mass_kg / m.mass_kg, 1))
+                             for k, v in m.by_set.items()]))
+    return blocks
+
+
+def lumped_section(result: CrossCheck, thesis: bool) -> list[Block]:
+    """Lumped modes with their energy distribution (thesis Table 4.1)."""
+    lm = result.lumped_modes
+    names = result.lumped.axes.motion_names
+    headers = ["mode", "f [Hz]", "dominant"] + [f"{n} [%]" for n in names]
+    if thesis:
+        headers += ["thesis Table 4.1 [Hz]", "thesis motion"]
+    rows = []
+    for i, f in enumerate(lm.frequencies_hz):
+        row = [str(i + 1), _f(f, 3), lm.dominant[i], *(_f(e, 1) for e in lm.energy_pct[i])]
+        if thesis:
+            row += [_f(THESIS_LUMPED_HZ[i]), THESIS_MOTIONS[i]]
+        rows.append(row)
+    return [heading("Lumped model (FE mass properties on the FE mounts)"),
+            paragraph("Undamped modes of the rigid body with the FE model's mass, centroid "
+                      "and inertia on the same mounts; kinetic-energy share of each DOF."),
+            table(headers, rows)]
+
+
+def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
+    """Paired FE and lumped modes (thesis Table 4.4) and the MAC values."""
+    c = result.comparison
+    by_lumped = {p.lumped: p for p in c.pairs}
+    headers = ["lumped mode", "dominant", "lumped [Hz]", "FE mode", "FE [Hz]", "error [%]",
+               "MAC", "weighted MAC", "rigid fraction"]
+    if thesis:
+        headers += ["thesis lumped [Hz]", "thesis FE [Hz]", "thesis error [%]"]
+    rows = []
+    for i, f in enumerate(c.lumped_frequencies_hz):
+        p = by_lumped.get(i)
+        row = [str(i + 1), result.lumped_modes.dominant[i], _f(f, 3)]
+        if p is None:
+            row += ["unpaired", "-", "-", "-", "-", "-"]
+        else:
+            row += [str(p.fe + 1), _f(c.fe_frequencies_hz[p.fe], 3),
+                    _f(p.frequency_error_pct, 1), _f(p.mac, 3),
+                    _f(c.weighted_mac[i, p.fe], 3), _f(c.rigid_fraction[p.fe], 3)]
+        if thesis:
+            tl, tf = THESIS_LUMPED_HZ[i], THESIS_FE_HZ[i]
+            row += [_f(tl), _f(tf), _f(100 * (tf - tl) / tl, 1)]
+        rows.append(row)
+    return [heading("FE modes vs lumped modes"),
+            paragraph(f"Each FE mode is projected M-orthogonally on the 6 rigid-body DOF at the "
+                      f"FE centroid; the MAC compares these 6-vectors with the lumped modes. "
+                      f"Pairing is one-to-one, maximising the total MAC over FE modes whose "
+                      f"rigid fraction exceeds {c.threshold:g}; error = 100 (f_FE - f_lumped) "
+                      f"/ f_lumped. Stiffness scale of the cab: {result.stiffness_scale:g}."),
+            table(headers, rows)]
+
+
+def fe_modes_section(result: CrossCheck) -> list[Block]:
+    """Every computed FE mode: frequency, rigid fraction, label, role."""
+    c = result.comparison
+    partner = {p.fe: p.lumped for p in c.pairs}
+    rows = []
+    for j, f in enumerate(c.fe_frequencies_hz):
+        role = (f"paired with lumped {partner[j] + 1}" if j in partner
+                else "structural" if c.rigid_fraction[j] <= c.threshold else "rigid, unpaired")
+        rows.append((str(j + 1), _f(f, 3), _f(c.rigid_fraction[j], 3), result.fe_labels[j],
+                     role))
+    structural = [str(j + 1) for j in c.structural]
+    return [heading("FE modes"),
+            paragraph("Structural modes (rigid fraction at or below the threshold: panel and "
+                      "frame deformation): " + (", ".join(structural) or "none") + "."),
+            table(("FE mode", "f [Hz]", "rigid fraction", "dominant", "role"), rows)]
+
+
+def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[Path],
+                 thesis: bool) -> list[Block]:
+    """The report's content."""
+    name = Path(str(result.model.source or result.model.mesh.source)).name
+    blocks = [heading(f"Cab cross-check: {name}"),
+              paragraph(f"{result.model.n_nodes} nodes, {result.system.ndof} DOF; "
+                        f"{len(result.comparison.fe_frequencies_hz)} FE modes computed, "
+                        f"{len(result.comparison.pairs)} paired with the 6 lumped modes.")]
+    blocks += mass_section(result, thesis)
+    blocks += lumped_section(result, thesis)
+    blocks += comparison_section(result, thesis)
+    for key, caption in (("frequencies", "Paired frequencies"), ("mac", "MAC (lumped x FE)"),
+                         ("weighted_mac", "Mass-weighted MAC")):
+        if key in charts:
+            blocks.append(image(charts[key], caption))
+    blocks += fe_modes_section(result)
+    sheets = [p for p in images if p.name.endswith("_sheet.png")]
+    if sheets:
+        blocks.append(heading("Mode shapes"))
+        blocks += [image(p, p.stem.replace("_sheet", "").replace("_", " ")) for p in sheets]
+    blocks.append(paragraph("ParaView: paraview/modes.xdmf (one time step per mode, time = "
+                            "frequency in Hz; apply Warp By Vector on 'displacement') and "
+                            "paraview/modes.vtu (every mode as point data)."))
+    return blocks
+
+
+def to_markdown(blocks: Sequence[Block]) -> str:
+    """Markdown text of the blocks (images as relative links)."""
+    out = []
+    first = True
+    for b in blocks:
+        if b.kind == "heading":
+            out.append(("# " if first else "## ") + b.text)
+            first = False
+        elif b.kind == "text":
+            out.append(b.text)
+        elif b.kind == "table":
+            out.append("| " + " | ".join(b.headers) + " |")
+            out.append("|" + "---|" * len(b.headers))
+            out.extend("| " + " | ".join(r) + " |" for r in b.rows)
+        elif b.kind == "image":
+            out.append(f"![{b.text}]({b.path.as_posix()})")
+        out.append("")
+    return "\n".join(out)
+
+
+_CSS = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+        "table{border-collapse:collapse;margin:0.5em 0}"
+        "td,th{border:1px solid #bbb;padding:2px 6px;font-size:0.9em;text-align:right}"
+        "th{background:#eee}img{max-width:100%}figure{margin:1em 0}")
+
+
+def to_html(blocks: Sequence[Block], root: Path) -> str:
+    """A self-contained HTML page; images read from ``root`` and embedded as base64."""
+    e = html.escape
+    body = []
+    first = True
+    for b in blocks:
+        if b.kind == "heading":
+            tag = "h1" if first else "h2"
+            first = False
+            body.append(f"<{tag}>{e(b.text)}</{tag}>")
+        elif b.kind == "text":
+            body.append(f"<p>{e(b.text)}</p>")
+        elif b.kind == "table":
+            head = "".join(f"<th>{e(h)}</th>" for h in b.headers)
+            rows = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>"
+                           for r in b.rows)
+            body.append(f"<table><tr>{head}</tr>{rows}</table>")
+        elif b.kind == "image":
+            data = base64.b64encode((root / b.path).read_bytes()).decode("ascii")
+            body.append(f'<figure><img alt="{e(b.text)}" src="data:image/png;base64,{data}">'
+                        f"<figcaption>{e(b.text)}</figcaption></figure>")
+    title = e(blocks[0].text) if blocks else "cabdyn report"
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+            f"<title>{title}</title><style>{_CSS}</style></head><body>\n"
+            + "\n".join(body) + "\n</body></html>\n")
+
+
+def write_reports(result: CrossCheck, root: Path, *, charts: dict[str, Path],
+                  images: Sequence[Path], thesis: bool = False) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.md`` into ``root`` (images already there)."""
+    blocks = build_blocks(result, charts, images, thesis)
+    md = root / "report.md"
+    md.write_text(to_markdown(blocks))
+    page = root / "report.html"
+    page.write_text(to_html(blocks, root))
+    return page, md

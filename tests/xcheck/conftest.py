@@ -1,0 +1,76 @@
+"""A small FE cab stand-in: a closed steel box of shells on four corner mounts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def box_surface(size=(1.6, 1.2, 2.0), divisions=(4, 3, 4)):
+    """Quads on the surface of the box ``[0, a] x [0, b] x [0, c]`` with shared nodes."""
+    grids = [np.linspace(0.0, s, n + 1) for s, n in zip(size, divisions)]
+    index: dict[tuple, int] = {}
+    points: list[np.ndarray] = []
+
+    def node(p: np.ndarray) -> int:
+        key = tuple(np.round(p, 9))
+        if key not in index:
+            index[key] = len(points)
+            points.append(p)
+        return index[key]
+
+    quads = []
+    for ax in range(3):
+        a, b = (k for k in range(3) if k != ax)
+        for side in (0, -1):
+            for i in range(len(grids[a]) - 1):
+                for j in range(len(grids[b]) - 1):
+                    cell = []
+                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                        p = np.zeros(3)
+                        p[ax], p[a], p[b] = grids[ax][side], grids[a][i + di], grids[b][j + dj]
+                        cell.append(node(p))
+                    quads.append(cell)
+    return np.array(points), np.array(quads)
+
+
+def write_box_model(folder: Path, *, youngs_modulus: float = 2.1e11, thickness: float = 0.002,
+                    mounts: int = 4, divisions=(4, 3, 4), modes: int = 12) -> Path:
+    """Write ``box.msh`` and ``box.toml`` (vertical axis y, thesis labels) into ``folder``."""
+    import meshio
+
+    size = (1.6, 1.2, 2.0)
+    pts, quads = box_surface(size, divisions)
+    mesh = meshio.Mesh(pts, [("quad", quads)],
+                       cell_data={"gmsh:physical": [np.full(len(quads), 1)],
+                                  "gmsh:geometrical": [np.full(len(quads), 1)]},
+                       field_data={"skin": np.array([1, 2])})
+    meshio.write(folder / "box.msh", mesh, file_format="gmsh22", binary=False)
+    a, _, c = size
+    corners = [(0.0, 0.0, 0.0), (a, 0.0, 0.0), (0.0, 0.0, c), (a, 0.0, c)][:mounts]
+    if mounts == 3:
+        corners = [(0.0, 0.0, c), (a, 0.0, c), (a / 2, 0.0, 0.0)]
+    stiffness = [[2.0e5, 6.0e5, 3.0e5], [2.0e5, 6.0e5, 3.0e5], [1.5e5, 4.0e5, 2.5e5],
+                 [1.5e5, 4.0e5, 2.5e5]]
+    lines = [
+        '[mesh]\nfile = "box.msh"\n',
+        "[materials.steel]\n"
+        f"youngs_modulus = {youngs_modulus!r}\npoisson_ratio = 0.3\ndensity = 7850.0\n",
+        f'[[shells]]\nset = "skin"\nmaterial = "steel"\nthickness = {thickness!r}\n',
+        f'[[point_masses]]\nname = "seat"\nmass = 80.0\nposition = [{a / 2}, 0.0, {c / 2}]\n',
+        f"[modes]\ncount = {modes}\n",
+    ]
+    for i, p in enumerate(corners):
+        lines.append(f'[[mounts]]\nname = "m{i + 1}"\nposition = [{p[0]}, {p[1]}, {p[2]}]\n'
+                     f"stiffness = {stiffness[i]}\ndamping = [50.0, 50.0, 50.0]\n")
+    path = folder / "box.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+@pytest.fixture
+def box_model(tmp_path: Path) -> Path:
+    """Path of the box model file (real steel, 2 mm skin)."""
+    return write_box_model(tmp_path)
