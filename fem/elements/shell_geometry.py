@@ -89,11 +89,12 @@ def check_shell_geometry(
     _fail(~np.isfinite(xyz).all(axis=(1, 2)), ids, "non-finite node coordinates")
     k = xyz.shape[1]
     pair = xyz[:, :, None, :] - xyz[:, None, :, :]
-    dist = np.linalg.norm(pair, axis=-1) + np.eye(k)[None] * np.inf
+    dist = np.where(np.eye(k, dtype=bool), np.inf, np.linalg.norm(pair, axis=-1))
     size = np.linalg.norm(xyz - np.roll(xyz, -1, axis=1), axis=-1).max(axis=1)
     _fail(dist.min(axis=(1, 2)) <= _REL_TOL * size, ids, "repeated nodes (coincident corners)")
     area = shell_area(xyz)
-    _fail(area <= _REL_TOL * size**2, ids, "zero area (collinear nodes)", area)
+    what = "zero area (collinear nodes" + (" or a bow-tie)" if k == 4 else ")")
+    _fail(area <= _REL_TOL * size**2, ids, what, area)
     if k == 4:
         _check_convex(xyz, ids, size)
         warp = warp_ratio(xyz)
