@@ -136,7 +136,8 @@ def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
         raise ModelError(f"--set {key}: no mount or group named {target!r}; mounts are "
                          + ", ".join(model.mount_names))
     if value < 0.0 or (field == "stiffness_scale" and value == 0.0):
-        raise ModelError(f"--set {key}: expected a scale > 0, found {value:g}")
+        bound = "> 0" if field == "stiffness_scale" else ">= 0"
+        raise ModelError(f"--set {key}: expected a scale {bound}, found {value:g}")
     fields = _SCALES[field]
 
     def change(m: Mount) -> Mount:
