@@ -35,7 +35,7 @@ def register(subparsers: Any) -> None:
             "baseline) and tabulate natural frequencies, MSP, peak PSD and RMS per motion. "
             "Keys: mounts.<name-or-group>.stiffness_scale, mounts.<name-or-group>."
             "damping_scale, layout.front_half_spacing, layout.rear_half_spacing, "
-            "layout.points (3 or 4)."
+            "layout.points (3 or 4), layout.split_coherent (1 or 0)."
         ),
     )
     s.add_argument("model", nargs="?", metavar="FILE",

@@ -118,3 +118,27 @@ def test_sweep_writes_csv_and_markdown(tmp_path: Path, capsys) -> None:
 def test_sweep_errors_exit_2(argv: list[str], match: str, capsys) -> None:
     assert main(["lumped", "sweep", *argv]) == 2
     assert match in capsys.readouterr().err
+
+
+def test_failed_plotting_leaves_the_directory_untouched(tmp_path: Path, capsys,
+                                                         monkeypatch) -> None:
+    import lumped.plots
+
+    out = tmp_path / "plots"
+    out.mkdir()
+    (out / "psd_centroid.png").write_bytes(b"old")
+    real = lumped.plots.plot_location_psd
+    calls = []
+
+    def fail_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError("disk full")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(lumped.plots, "plot_location_psd", fail_second)
+    with pytest.raises(OSError, match="disk full"):
+        main(["lumped", "response", "--plot", str(out)])
+    # All or nothing: the first figure was drawn but must not have replaced the old file.
+    assert sorted(p.name for p in out.iterdir()) == ["psd_centroid.png"]
+    assert (out / "psd_centroid.png").read_bytes() == b"old"
