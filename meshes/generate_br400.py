@@ -1,0 +1,216 @@
+"""Regenerate the BR-400 cab mesh and model files.
+
+Run ``python -m meshes.generate_br400`` (writes into ``meshes/br400/``) or
+``python -m meshes.generate_br400 --out DIR``.  The output is a deterministic
+function of the values below: regenerating gives byte-identical files.
+
+Every value is explained in ``meshes/br400/README.md``.  Target data (thesis,
+chapter III): FE cab mass 623.18 kg and centroid (1.10, 0.377, -0.831) m
+(Table 3.3); mount stiffness and damping (Table 3.4); mount positions relative
+to the centroid recovered by fitting the lumped model to Table 4.1.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from meshes.cab import SCALE, BoxSection, CabMesh, CabParameters, Span, build_cab_mesh
+from meshes.estimate import MassEstimate, estimate_mass_properties
+from meshes.modelfile import toml_text, write_gmsh
+
+#: Thesis Table 3.3: centroid of the FE cab model [m] and its mass [kg].
+THESIS_CENTROID = (1.10, 0.377, -0.831)
+THESIS_MASS = 623.18
+#: Mount positions relative to the centroid [m] (fitted to Table 4.1, not printed).
+FRONT_OFFSET = (0.465, -0.238, 0.962)
+REAR_OFFSET = (0.0, 0.304, -0.573)
+#: Lateral half-spacing g of the two rear mounts of the four-point layout [m]
+#: (thesis Table 6.4, first four-point variant: g = 0.15 m, h = 0.465 m).
+FOUR_POINT_G = 0.15
+
+#: Thesis Table 3.4 (front stiffness y = z = 26.6e5 N/m, no lateral stiffness).
+FRONT_STIFFNESS = (0.0, 2.66e6, 2.66e6)
+FRONT_DAMPING = (0.0, 61.25, 61.25)
+REAR_STIFFNESS = (1.69e5, 10.14e5, 1.69e5)
+REAR_DAMPING = (31.32, 76.8, 31.32)
+
+STEEL = {"youngs_modulus": 210e9, "poisson_ratio": 0.3, "density": 7850.0}
+
+#: The box [m]: floor and roof heights (1.45 m apart), front and rear wall positions
+#: (the front brackets reach 0.162 m ahead of the front wall, the rear bracket 0.06 m
+#: behind the rear wall).  Floor height and front-wall position are tuned to the centroid.
+FLOOR_Y = -0.007
+ROOF_Y = 1.443
+FRONT_Z = -0.031
+REAR_Z = -1.344
+
+#: Shell thickness per set [m].
+THICKNESS = {
+    "floor": 0.00284,
+    "roof": 0.0015,
+    "front-wall": 0.0015,
+    "rear-wall": 0.0025,
+    "left-wall": 0.0015,
+    "right-wall": 0.0015,
+    "rear-bracket": 0.008,
+    "front-bracket-left": 0.030,
+    "front-bracket-right": 0.030,
+}
+#: Square-tube section per beam set (outer width, wall) [m].
+SECTIONS = {
+    "pillars": BoxSection(0.05, 0.003),
+    "roof-rails": BoxSection(0.05, 0.0025),
+    "floor-rails": BoxSection(0.05, 0.003),
+    "cross-members": BoxSection(0.04, 0.002),
+    "window-frames": BoxSection(0.04, 0.002),
+    "door-frames": BoxSection(0.04, 0.002),
+    "stiffeners": BoxSection(0.03, 0.0015),
+}
+#: Beam orientation vector per set (the section's local y axis; not parallel to any member).
+ORIENTATION = {
+    "pillars": (0.0, 0.0, 1.0),
+    "roof-rails": (0.0, 1.0, 0.0),
+    "floor-rails": (0.0, 1.0, 0.0),
+    "cross-members": (0.0, 1.0, 0.0),
+    "window-frames": (0.0, 0.0, 1.0),
+    "door-frames": (1.0, 0.0, 0.0),
+    "stiffeners": (1.0, 0.0, 0.0),
+}
+#: Seat (40 kg) plus operator (80 kg), each shared by four floor nodes [kg].
+SEAT_MASSES = {"driver-seat": 120.0, "passenger-seat": 120.0}
+
+
+def _offset(offset: Sequence[float], sign: float = 1.0) -> tuple[float, float, float]:
+    """A mount position in the cab frame from its offset to the thesis centroid."""
+    c = THESIS_CENTROID
+    return (c[0] + sign * offset[0], c[1] + offset[1], c[2] + offset[2])
+
+
+def br400_parameters(element_size: float = 0.1) -> CabParameters:
+    """The dimensions of the BR-400-like cab (see ``meshes/br400/README.md``)."""
+    xc = THESIS_CENTROID[0]
+    rear = _offset(REAR_OFFSET)
+    return CabParameters(
+        width=2.2,
+        floor_y=FLOOR_Y,
+        roof_y=ROOF_Y,
+        front_z=FRONT_Z,
+        rear_z=REAR_Z,
+        windscreen=Span(x=(0.10, 2.10), y=(FLOOR_Y + 0.45, ROOF_Y - 0.10)),
+        rear_window=Span(x=(0.30, 1.90), y=(0.85, ROOF_Y - 0.15)),
+        door=Span(y=(FLOOR_Y + 0.15, ROOF_Y - 0.10), z=(-0.90, FRONT_Z - 0.15)),
+        front_bushings=(_offset(FRONT_OFFSET), _offset(FRONT_OFFSET, -1.0)),
+        rear_bracket=Span(x=(xc - 0.25, xc + 0.25), y=(rear[1], rear[1]), z=(rear[2], REAR_Z)),
+        rear_mount_x=(xc - FOUR_POINT_G, xc, xc + FOUR_POINT_G),
+        seats={"driver-seat": (xc + 0.45, -1.0), "passenger-seat": (xc - 0.45, -1.0)},
+        seat_footprint=(0.4, 0.4),
+        floor_rail_x=(xc - FRONT_OFFSET[0], xc + FRONT_OFFSET[0]),
+        floor_cross_z=(-0.45,),
+        roof_bow_z=(-0.45, -0.80, -1.10),
+        roof_stiffener_x=(xc,),
+        front_stiffener_x=(xc,),
+        rear_stiffener_x=(0.55, 1.65),
+        side_stiffener_y=(rear[1],),
+        element_size=element_size,
+    )
+
+
+def br400_mesh(element_size: float = 0.1) -> CabMesh:
+    """The merged BR-400 cab mesh."""
+    return build_cab_mesh(br400_parameters(element_size))
+
+
+def br400_estimate(mesh: CabMesh) -> MassEstimate:
+    """Analytic mass properties of the BR-400 cab mesh with its properties."""
+    return estimate_mass_properties(mesh, THICKNESS, SECTIONS, SEAT_MASSES, STEEL["density"])
+
+
+def _snapped(point: Sequence[float]) -> list[float]:
+    """A position on the mesh's coordinate grid (exactly a node's coordinates)."""
+    return [float(np.round(v * SCALE) / SCALE) for v in point]
+
+
+def br400_mounts(layout: str = "3point") -> list[dict[str, object]]:
+    """The ``[[mounts]]`` entries: Table 3.4 values at the bracket nodes.
+
+    ``layout`` is ``"3point"`` (two front bushings and one rear mount, the
+    BR-400) or ``"4point"`` (two rear mounts at ``x = xc +/- g``, each with
+    the rear mount's stiffness and damping, as in thesis Table 6.4).
+    """
+    front = [("front-left", _offset(FRONT_OFFSET)), ("front-right", _offset(FRONT_OFFSET, -1.0))]
+    rear = _offset(REAR_OFFSET)
+    if layout == "3point":
+        rears = [("rear", rear)]
+    elif layout == "4point":
+        rears = [("rear-left", (rear[0] + FOUR_POINT_G, *rear[1:])),
+                 ("rear-right", (rear[0] - FOUR_POINT_G, *rear[1:]))]
+    else:
+        raise ValueError(f"layout: expected '3point' or '4point', found {layout!r}")
+    mounts = [{"name": n, "group": "front", "position": _snapped(p),
+               "stiffness": list(FRONT_STIFFNESS), "damping": list(FRONT_DAMPING)}
+              for n, p in front]
+    mounts += [{"name": n, "group": "rear", "position": _snapped(p),
+                "stiffness": list(REAR_STIFFNESS), "damping": list(REAR_DAMPING)}
+               for n, p in rears]
+    return mounts
+
+
+def br400_model_text(layout: str = "3point", mesh_file: str = "cab.msh") -> str:
+    """The FE model file (TOML text) of the BR-400 cab on its mounts."""
+    title = {"3point": "three-point layout of the BR-400 (thesis Table 3.4)",
+             "4point": f"four-point layout, rear mounts at x = xc +/- {FOUR_POINT_G} m "
+                       "(thesis Table 6.4)"}[layout]
+    header = [f"BR-400 tilt cab: shell/beam FE model on its mounts, {title}.",
+              "Generated by `python -m meshes.generate_br400`; do not edit by hand.",
+              "Provenance of every value: README.md in this folder.  SI units."]
+    shells = [{"set": name, "material": "steel", "thickness": t} for name, t in THICKNESS.items()]
+    beams = [{"set": name, "material": "steel",
+              "section": {"shape": "box", "width": s.width, "height": s.width, "wall": s.wall},
+              "orientation": list(ORIENTATION[name])} for name, s in SECTIONS.items()]
+    masses = [{"#": "seat 40 kg + operator 80 kg, shared equally by the set's four floor nodes",
+               "set": name, "mass": m} for name, m in SEAT_MASSES.items()]
+    sections = [
+        ("axes", {"lateral": "x", "vertical": "y", "longitudinal": "z"}),
+        ("mesh", {"file": mesh_file}),
+        ("materials.steel", dict(STEEL)),
+        ("shells", shells),
+        ("beams", beams),
+        ("point_masses", masses),
+        ("mounts", br400_mounts(layout)),
+        ("modes", {"count": 30}),
+    ]
+    return toml_text(header, sections)
+
+
+def write_br400(mesh: CabMesh, out: Path) -> list[Path]:
+    """Write ``cab.msh``, ``cab.toml`` and ``cab_4point.toml`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [write_gmsh(mesh, out / "cab.msh")]
+    for layout, name in (("3point", "cab.toml"), ("4point", "cab_4point.toml")):
+        path = out / name
+        path.write_text(br400_model_text(layout), encoding="utf-8")
+        paths.append(path)
+    return paths
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write the files; print the analytic mass properties."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "br400")
+    args = parser.parse_args(argv)
+    mesh = br400_mesh()
+    for path in write_br400(mesh, args.out):
+        print(path)
+    est = br400_estimate(mesh)
+    print(f"nodes {len(mesh.points)}, mass {est.mass:.3f} kg, centroid {np.round(est.centroid, 4)}")
+    print("inertia about the centroid [kg m^2]:")
+    print(np.array2string(est.inertia, precision=2, suppress_small=True))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
