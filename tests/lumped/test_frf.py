@@ -11,46 +11,17 @@ from scipy.spatial.transform import Rotation
 
 from lumped.assembly import BaseInput, assemble, base_matrices
 from lumped.frf import frequency_response, location_transform, transmissibility
-from lumped.loader import model_from_dict
+from lumped.loader import builtin_model_path, load_model, model_from_dict
 from lumped.model import LumpedModel
-
-
-def br400_data(excitation: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The BR-400 cab as model-file data.
-
-    Mass 623.18 kg (thesis Table 3.3); stiffness and damping of the mounts (thesis
-    Table 3.4); h = 0.465 m (thesis ch. III); inertias and a, b, d - e, e - f recovered
-    by fitting thesis Table 4.1 (not printed in the thesis): Ixx 269.9, Iyy 349.6,
-    Izz 415.6 kg m^2, a = 0.962, b = 0.573, d - e = 0.304, e - f = 0.238 m.
-    """
-    data: dict[str, Any] = {
-        "body": {"mass": 623.18, "centroid": [0.0, 0.0, 0.0],
-                 "inertia": [[269.9, 0, 0], [0, 349.6, 0], [0, 0, 415.6]]},
-        "mounts": [
-            {"name": "front-left", "group": "front", "position": [0.465, -0.238, 0.962],
-             "stiffness": [0.0, 26.6e5, 26.6e5], "damping": [0.0, 61.25, 61.25]},
-            {"name": "front-right", "group": "front", "position": [-0.465, -0.238, 0.962],
-             "stiffness": [0.0, 26.6e5, 26.6e5], "damping": [0.0, 61.25, 61.25]},
-            {"name": "rear", "group": "rear", "position": [0.0, 0.304, -0.573],
-             "stiffness": [1.69e5, 10.14e5, 1.69e5], "damping": [31.32, 76.8, 31.32]},
-        ],
-        "points": [{"name": "seat", "position": [0.45, -0.15, 0.45]}],
-    }
-    if excitation is not None:
-        data["excitation"] = excitation
-    return data
-
-
-def flat_excitation(step: float = 0.25) -> dict[str, Any]:
-    """Thesis ch. VI input: unit flat acceleration PSD on y01, y02, y03 and x03,
-    0.25-28 Hz in 0.25 Hz bins."""
-    pairs = [("front-left", "y"), ("front-right", "y"), ("rear", "y"), ("rear", "x")]
-    return {"frequencies": {"start": 0.25, "stop": 28.0, "step": step},
-            "inputs": [{"mount": m, "direction": d, "psd": 1.0} for m, d in pairs]}
 
 
 def build(data: dict[str, Any]) -> LumpedModel:
     return model_from_dict(data, "test", Path("."))
+
+
+def br400() -> LumpedModel:
+    """The built-in BR-400 model (thesis Tables 3.3-3.4 plus the fitted geometry)."""
+    return load_model(builtin_model_path())
 
 
 def _random_model(seed: int) -> LumpedModel:
@@ -84,7 +55,7 @@ def test_static_transmissibility_of_br400_is_rigid(direction: str, mounts: list[
                                                    dof: int) -> None:
     # Moving every base end that carries stiffness in one direction by one unit moves the
     # body rigidly by one unit (no spring is strained): q = e_dof exactly at w -> 0.
-    model = build(br400_data())
+    model = br400()
     H0 = _static(model, [BaseInput(m, direction) for m in mounts])
     q = H0.sum(axis=1)
     expected = np.zeros(6)
@@ -151,14 +122,14 @@ def test_point_motion_is_the_rigid_motion_of_the_point() -> None:
 
 
 def test_frequency_response_points_use_the_seat_transform() -> None:
-    model = build(br400_data())
+    model = br400()
     f = np.array([2.5, 8.5, 15.0])
     fr = frequency_response(model, [BaseInput("rear", "y")], f)
     # u = t + theta x d written out by hand for d = p - c (thesis fig. 5.8, whose
     # (x', theta) entry must read r1): u_y = y + rz dx - rx dz, u_x = x + ry dz - rz dy.
-    d = np.array([0.45, -0.15, 0.45])
+    d = model.point("driver-seat").position - model.body.centroid
     Hc = fr.centroid[:, :, 0]
     uy = Hc[:, 1] + Hc[:, 5] * d[0] - Hc[:, 3] * d[2]
     ux = Hc[:, 0] + Hc[:, 4] * d[2] - Hc[:, 5] * d[1]
-    assert np.allclose(fr.points["seat"][:, 1, 0], uy, rtol=1e-12)
-    assert np.allclose(fr.points["seat"][:, 0, 0], ux, rtol=1e-12)
+    assert np.allclose(fr.points["driver-seat"][:, 1, 0], uy, rtol=1e-12)
+    assert np.allclose(fr.points["driver-seat"][:, 0, 0], ux, rtol=1e-12)

@@ -4,14 +4,54 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from test_frf import br400_data, build, flat_excitation
 
 from cabdyn.errors import ModelError
 from lumped.excitation import input_psds, input_spectral_matrix
+from lumped.loader import model_from_dict
+from lumped.model import LumpedModel
 from lumped.random import mount_longitudinal, random_response, spectral_statistics
+
+
+def br400_data(excitation: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The BR-400 cab as model-file data.
+
+    Mass 623.18 kg (thesis Table 3.3); stiffness and damping of the mounts (thesis
+    Table 3.4); h = 0.465 m (thesis ch. III); inertias and a, b, d - e, e - f recovered
+    by fitting thesis Table 4.1 (not printed in the thesis): Ixx 269.9, Iyy 349.6,
+    Izz 415.6 kg m^2, a = 0.962, b = 0.573, d - e = 0.304, e - f = 0.238 m.
+    """
+    data: dict[str, Any] = {
+        "body": {"mass": 623.18, "centroid": [0.0, 0.0, 0.0],
+                 "inertia": [[269.9, 0, 0], [0, 349.6, 0], [0, 0, 415.6]]},
+        "mounts": [
+            {"name": "front-left", "group": "front", "position": [0.465, -0.238, 0.962],
+             "stiffness": [0.0, 26.6e5, 26.6e5], "damping": [0.0, 61.25, 61.25]},
+            {"name": "front-right", "group": "front", "position": [-0.465, -0.238, 0.962],
+             "stiffness": [0.0, 26.6e5, 26.6e5], "damping": [0.0, 61.25, 61.25]},
+            {"name": "rear", "group": "rear", "position": [0.0, 0.304, -0.573],
+             "stiffness": [1.69e5, 10.14e5, 1.69e5], "damping": [31.32, 76.8, 31.32]},
+        ],
+        "points": [{"name": "seat", "position": [0.45, -0.15, 0.45]}],
+    }
+    if excitation is not None:
+        data["excitation"] = excitation
+    return data
+
+
+def flat_excitation(step: float = 0.25) -> dict[str, Any]:
+    """Thesis ch. VI input: unit flat acceleration PSD on y01, y02, y03 and x03,
+    0.25-28 Hz in 0.25 Hz bins."""
+    pairs = [("front-left", "y"), ("front-right", "y"), ("rear", "y"), ("rear", "x")]
+    return {"frequencies": {"start": 0.25, "stop": 28.0, "step": step},
+            "inputs": [{"mount": m, "direction": d, "psd": 1.0} for m, d in pairs]}
+
+
+def build(data: dict[str, Any]) -> LumpedModel:
+    return model_from_dict(data, "test", Path("."))
 
 
 def _sdof_model(fn: float, zeta: float, frequencies: list[float], g0: float):

@@ -13,17 +13,17 @@ compared within the statistical error estimated from the run by batch means.
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
-from test_frf import br400_data
 
 from lumped.assembly import assemble, base_matrices
 from lumped.frf import location_transform
-from lumped.loader import model_from_dict
+from lumped.loader import builtin_model_path, model_from_dict
 from lumped.random import random_response
 
 FS = 256.0  # sampling rate [Hz]: 10x the highest mode (26.6 Hz)
@@ -32,7 +32,7 @@ G = {"front-left": 2.0e-6, "front-right": 1.0e-6, "rear-y": 1.5e-6, "rear-x": 3.
 
 
 def _model(tmp_path: Path):
-    data = br400_data()
+    data = tomllib.loads(builtin_model_path().read_text())  # the BR-400 cab
     for mount in data["mounts"]:
         mount["damping"] = [50.0 * c for c in mount["damping"]]  # damping ratios 3-10 %
     f = np.concatenate([np.arange(0.005, 60.0, 0.005), np.arange(60.0, 1000.0, 0.05)])
@@ -89,11 +89,11 @@ def _check(tmp_path: Path, seconds: float, batches: int, seed: int) -> None:
     response = random_response(model)
     n = int(seconds * FS)
     q = _simulate(model, n, seed)
-    seat = model.points[0].position
+    seat = model.point("driver-seat").position
     P = location_transform(seat[None, :], model.body.centroid)[0]
     series = np.hstack([q, q @ P[:3].T])[int(20 * FS):]  # drop 20 s (> 20 decay times)
     expected = np.concatenate([response.location("centroid").rms ** 2,
-                               response.location("seat").rms[:3] ** 2])
+                               response.location("driver-seat").rms[:3] ** 2])
     ms = np.array([np.mean(b**2, axis=0) for b in np.array_split(series, batches)])
     mean = ms.mean(axis=0)
     stderr = ms.std(axis=0, ddof=1) / np.sqrt(batches)

@@ -7,10 +7,10 @@ import io
 
 import numpy as np
 import pytest
-from test_frf import br400_data, build, flat_excitation
 
 from cabdyn.errors import ModelError
 from lumped.assembly import assemble
+from lumped.loader import builtin_model_path, load_model
 from lumped.random import random_response
 from lumped.sweep import (
     apply_variant,
@@ -24,18 +24,19 @@ from lumped.sweep import (
 
 @pytest.fixture
 def model():
-    return build(br400_data(flat_excitation()))
+    # The built-in BR-400 model and its flat unit excitation on y01, y02, y03, x03.
+    return load_model(builtin_model_path())
 
 
 def test_batched_sweep_equals_one_at_a_time(model) -> None:
     settings = [parse_setting("mounts.front.stiffness_scale=1,0.75,0.5"),
                 parse_setting("mounts.rear.damping_scale=1,1.6"),
                 parse_setting("layout.front_half_spacing=0.465,0.765")]
-    result = run_sweep(model, settings, location="seat", chunk=5)  # several chunks
+    result = run_sweep(model, settings, location="driver-seat", chunk=5)  # several chunks
     assert len(result.assignments) == 1 + 3 * 2 * 2
     for i, a in enumerate(result.assignments):
         # The unbatched path: assemble one variant and run the ordinary random response.
-        one = random_response(apply_variant(model, a)).location("seat")
+        one = random_response(apply_variant(model, a)).location("driver-seat")
         # Same arithmetic up to the order of batched BLAS reductions: 1e-9 relative.
         assert np.allclose(result.rms[i], one.rms, rtol=1e-9)
         assert np.allclose(result.peak[i], one.peak, rtol=1e-9)
@@ -151,9 +152,9 @@ def test_uncorrelated_split_halves_the_rear_input_power(model) -> None:
     exc = model.excitation
     front = exc.replace(inputs=exc.inputs[:2])
     rear = exc.replace(inputs=exc.inputs[2:])
-    psd_front = random_response(model, front).location("seat").psd
-    psd_rear = random_response(model, rear).location("seat").psd
-    got = random_response(split).location("seat").psd
+    psd_front = random_response(model, front).location("driver-seat").psd
+    psd_rear = random_response(model, rear).location("driver-seat").psd
+    got = random_response(split).location("driver-seat").psd
     assert np.allclose(got, psd_front + 0.5 * psd_rear, rtol=1e-9, atol=0)
 
 
