@@ -242,19 +242,21 @@ def _terrain_class(t: Table) -> str:
 def read_psd_csv(path: Path, interpolation: str = "linear", key: str = "file") -> TabulatedPSD:
     """Read a two-column CSV (frequency [Hz], PSD) into a :class:`TabulatedPSD`.
 
-    Lines that are empty or start with ``#`` are skipped, and so is a first line
-    that is not numeric (a header).  Frequencies must be strictly increasing and
+    Lines that are empty or start with ``#`` are skipped, and so is a first
+    remaining line that is not numeric (a header).  Frequencies must be strictly increasing and
     >= 0, PSD values >= 0 (> 0 and frequencies > 0 for ``loglog``).
     """
     if not path.is_file():
         raise ModelError(f"{key}: PSD file {path} not found")
     rows: list[tuple[float, float]] = []
+    first = True
     with path.open(newline="", encoding="utf-8") as fh:
         for line_no, row in enumerate(csv.reader(fh), start=1):
             cells = [c.strip() for c in row]
             if not cells or not any(cells) or cells[0].startswith("#"):
                 continue
-            values = _numeric_row(cells, path, line_no, header_ok=not rows and line_no == 1)
+            values = _numeric_row(cells, path, line_no, header_ok=first)
+            first = False
             if values is not None:
                 rows.append(values)
     if len(rows) < 2:
