@@ -55,10 +55,19 @@ def transmissibility(
         ``H(j w)`` [m/m, rad/m].
     """
     w = 2.0 * np.pi * np.asarray(frequencies, dtype=float)[:, None, None]
-    ex = np.expand_dims  # insert the frequency axis before the matrix axes
-    Z = ex(K, -3) + 1j * ex(H, -3) + 1j * w * ex(C, -3) - w**2 * ex(M, -3)
-    B = ex(Kp, -3) + 1j * (w * ex(Cp, -3) + ex(Hp, -3))
+    Z = _complex(np.expand_dims(K, -3) - w**2 * np.expand_dims(M, -3),
+                 np.expand_dims(H, -3) + w * np.expand_dims(C, -3))
+    B = _complex(np.broadcast_to(np.expand_dims(Kp, -3), (*Kp.shape[:-2], w.shape[0],
+                                                           *Kp.shape[-2:])),
+                 np.expand_dims(Hp, -3) + w * np.expand_dims(Cp, -3))
     return np.linalg.solve(Z, B)
+
+
+def _complex(real: np.ndarray, imag: np.ndarray) -> np.ndarray:
+    """``real + j imag`` built in one complex array (no complex temporaries)."""
+    out = np.empty(np.broadcast_shapes(real.shape, imag.shape), dtype=complex)
+    out.real, out.imag = real, imag
+    return out
 
 
 def location_transform(points: np.ndarray, reference: np.ndarray) -> np.ndarray:

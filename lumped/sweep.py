@@ -59,8 +59,8 @@ from lumped.random import (
 _SCALES = {"stiffness_scale": ("stiffness", "rotational_stiffness"),
            "damping_scale": ("damping", "rotational_damping")}
 _LAYOUT = ("front_half_spacing", "rear_half_spacing", "points", "split_coherent")
-#: Frequency-variant pairs solved at once (bounds memory: ~1 kB per pair).
-PAIRS_PER_BATCH = 200_000
+#: Frequency-variant pairs solved at once (bounds memory: ~2 kB per pair).
+PAIRS_PER_BATCH = 50_000
 
 
 @dataclass(frozen=True)
