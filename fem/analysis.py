@@ -154,12 +154,13 @@ def modal_analysis(
 
 
 def node_graph(model: FEModel) -> sp.csr_matrix:
-    """Node adjacency through shells, beams and rigid links, (n, n) sparse."""
+    """Node adjacency through shells, beams, springs and rigid links, (n, n) sparse."""
     pairs = []
     for s in model.shells:
         for conn in (s.quads, s.trias):
             pairs += [conn[:, [0, j]] for j in range(1, conn.shape[1])]
     pairs += [b.lines for b in model.beams]
+    pairs += [s.nodes[None] for s in model.springs]
     for link in model.rigid_links:
         pairs.append(np.column_stack([np.full(len(link.nodes), link.reference), link.nodes]))
     edges = np.concatenate(pairs) if pairs else np.empty((0, 2), dtype=int)

@@ -10,9 +10,9 @@ import numpy as np
 from cabdyn.errors import ModelError
 from cabdyn.schema import Table
 from fem.dofs import DOF_NAMES
-from fem.model import MountAttachment, PointMass, RigidLink, Support
-from fem.placement import Locator
-from lumped.loader import parse_mounts
+from fem.model import MountAttachment, PointMass, RigidLink, Spring, Support
+from fem.placement import Locator, missing_set_message
+from lumped.loader import check_axes, parse_mounts
 
 #: Relative tolerance of the symmetry and triangle-inequality checks of inertia tensors.
 RTOL = 1e-6
@@ -96,7 +96,10 @@ def parse_rigid_links(tables: Iterable[Table], loc: Locator,
     for t in tables:
         name, nodes = loc.set_nodes(t, claimed)
         if "reference" in t:
-            ref = loc.node_at(t, "reference", t.array("reference", (3,)))
+            where = t.array("reference", (3,))
+            dist = np.linalg.norm(loc.mesh.points[nodes] - where, axis=1)
+            own = int(nodes[np.argmin(dist)])  # a node of the set itself is preferred
+            ref = own if dist.min() <= loc.tolerance else loc.node_at(t, "reference", where)
         else:
             pts = loc.mesh.points[nodes]
             ref = int(nodes[np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1))])
@@ -140,3 +143,48 @@ def parse_supports(tables: Iterable[Table], loc: Locator,
         t.done()
         out.append(Support(name, nodes, tuple(sorted({DOF_NAMES.index(n) for n in names}))))
     return tuple(out)
+
+
+def parse_springs(tables: Iterable[Table], loc: Locator,
+                  claimed: np.ndarray) -> tuple[Spring, ...]:
+    """The ``[[springs]]``: a zero-length spring-damper at ``position`` joining the node of
+    each of the two ``sets`` nearest it (both within the tolerance, so the ends coincide)."""
+    out = []
+    for t in tables:
+        name = t.string("name", t.path)
+        position = t.array("position", (3,))
+        sets = t.raw("sets")
+        two = isinstance(sets, list) and len(sets) == 2
+        if not (two and all(isinstance(x, str) for x in sets)):
+            raise t.error("sets", f"expected two set names, found {sets!r}")
+        nodes = np.array([_set_node_near(t, loc, claimed, n, position) for n in sets])
+        if nodes[0] == nodes[1]:
+            raise t.error("sets", f"both ends are node {nodes[0]}; expected two distinct nodes")
+        zero = [0.0, 0.0, 0.0]
+        k = np.r_[t.array("stiffness", (3,), nonnegative=True),
+                  t.array("rotational_stiffness", (3,), zero, nonnegative=True)]
+        c = np.r_[t.array("damping", (3,), zero, nonnegative=True),
+                  t.array("rotational_damping", (3,), zero, nonnegative=True)]
+        axes = t.array("axes", (3, 3), np.eye(3).tolist())
+        t.done()
+        check_axes(axes, t.key("axes"), t.source)
+        out.append(Spring(name, nodes, k, c, axes))
+    return tuple(out)
+
+
+def _set_node_near(t: Table, loc: Locator, claimed: np.ndarray, name: str,
+                   position: np.ndarray) -> int:
+    mesh = loc.mesh
+    try:
+        nodes = mesh.set_nodes(name)
+    except KeyError:
+        raise t.error("sets", missing_set_message(mesh, name)) from None
+    if name in mesh.cell_sets:
+        claimed[mesh.cell_sets[name]] = True
+    dist = np.linalg.norm(mesh.points[nodes] - position, axis=1)
+    best = int(np.argmin(dist))
+    if dist[best] > loc.tolerance:
+        raise t.error("position", f"no node of set {name!r} within the tolerance "
+                                  f"{loc.tolerance:.4g} m of the position (nearest "
+                                  f"{dist[best]:.4g} m away)")
+    return int(nodes[best])

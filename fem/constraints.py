@@ -53,13 +53,20 @@ class Reduction:
         """Number of unknowns left after rigid links and supports."""
         return int((~self.fixed).sum())
 
+    @property
+    def identity(self) -> bool:
+        """True when no rigid link reduces the unknowns (``T = I``)."""
+        return self.T.shape[0] == self.T.shape[1]
+
     def reduce(self, A: sp.spmatrix) -> sp.csr_matrix:
         """``T^T A T`` (CSR)."""
+        if self.identity:
+            return sp.csr_matrix(A)
         return sp.csr_matrix(self.T.T @ A @ self.T)
 
     def expand(self, u_r: np.ndarray) -> np.ndarray:
         """Full DOF vectors from reduced ones: ``(n_r, ...) -> (ndof, ...)``."""
-        return self.T @ u_r
+        return np.asarray(u_r) if self.identity else self.T @ u_r
 
 
 def rigid_link_transform(

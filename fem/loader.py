@@ -11,6 +11,7 @@ The layout (every key is checked; unknown keys are errors; see
     [[point_masses]]    # name?, mass, position | set, inertia?
     [[surface_masses]]  # name?, file, density | mass, set?, scale?
     [[mounts]]          # as in the lumped model: grounded spring-dampers
+    [[springs]]         # name?, position, sets (two), stiffness, damping?, axes?, ...
     [[points]]          # response points, as in the lumped model
     [[rigid_links]]     # set, reference?
     [[supports]]        # set, dofs?
@@ -33,6 +34,7 @@ from fem.attachments import (
     parse_mounts_fe,
     parse_point_masses,
     parse_rigid_links,
+    parse_springs,
     parse_supports,
     parse_surface_masses,
 )
@@ -85,13 +87,14 @@ def model_from_dict(
     surface, extra_links = parse_surface_masses(root.tables("surface_masses"), loc, claimed,
                                                 base_dir, links)
     mounts = parse_mounts_fe(root.tables("mounts"), loc)
+    springs = parse_springs(root.tables("springs"), loc, claimed)
     supports = parse_supports(root.tables("supports"), loc, claimed)
     points = parse_points(root.tables("points"))
     modes = _parse_modes(root.table("modes", required=False))
     root.done()
     _check_claimed(mesh, claimed)
     model = FEModel(mesh, materials, shells, beams, masses + surface, mounts,
-                    links + extra_links, supports, points, axes, modes, tolerance, path)
+                    links + extra_links, supports, points, axes, modes, tolerance, path, springs)
     _check_connected(model)
     return model
 
@@ -280,6 +283,8 @@ def _check_connected(model: FEModel) -> None:
         used[b.lines.ravel()] = True
     for m in model.mounts:
         used[m.node] = True
+    for sp in model.springs:
+        used[sp.nodes] = True
     for link in model.rigid_links:
         used[link.nodes] = used[link.reference] = True
     for s in model.supports:

@@ -122,6 +122,28 @@ class MountAttachment:
 
 
 @dataclass(frozen=True, eq=False)
+class Spring:
+    """A zero-length spring-damper between two nodes, six components in local axes.
+
+    Attributes
+    ----------
+    name : str
+    nodes : (2,) int
+    stiffness : (6,) float [N/m, N m/rad]
+        ``[kx, ky, kz, krx, kry, krz]`` along and about the local axes.
+    damping : (6,) float [N s/m, N m s/rad]
+    axes : (3, 3) float
+        Rows are the local axes in global coordinates.
+    """
+
+    name: str
+    nodes: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    axes: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class RigidLink:
     """Nodes tied rigidly to a reference node (eliminated exactly).
 
@@ -177,6 +199,8 @@ class FEModel:
     point_masses : tuple of PointMass
         Including the rigid bodies of ``[[surface_masses]]``.
     mounts : tuple of MountAttachment
+    springs : tuple of Spring
+        Node-to-node spring-dampers.
     rigid_links : tuple of RigidLink
     supports : tuple of Support
     points : tuple of lumped.model.Point
@@ -201,6 +225,7 @@ class FEModel:
     modes: ModeSettings
     tolerance: float
     source: Path | None = None
+    springs: tuple[Spring, ...] = ()
 
     @property
     def coords(self) -> np.ndarray:

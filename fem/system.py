@@ -17,7 +17,7 @@ from fem.assembly import Assembler
 from fem.constraints import Reduction, build_reduction
 from fem.dofs import NDOF_PER_NODE, element_dofs
 from fem.elements.point_mass import point_mass_matrices
-from fem.elements.spring import grounded_spring_matrices
+from fem.elements.spring import grounded_spring_matrices, spring_matrices
 from fem.model import BeamProperty, FEModel, PointMass, ShellProperty
 
 
@@ -85,6 +85,9 @@ def build_system(model: FEModel) -> FESystem:
     if model.mounts:
         Km, Cm, Hm = _mount_matrices(model, ndof)
         K, C, H = K + Km, C + Cm, H + Hm
+    if model.springs:
+        Ks, Cs = _spring_matrices(model, ndof)
+        K, C = K + Ks, C + Cs
     for part in parts.values():
         M = M + part
     reduction = build_reduction(coords, model.rigid_links, model.supports)
@@ -147,3 +150,12 @@ def _mount_matrices(model: FEModel, ndof: int):
     K_e, C_e = grounded_spring_matrices(k6, axes, c6, offsets)
     asm = Assembler(element_dofs(nodes[:, None]), ndof)
     return asm.matrix(K_e), asm.matrix(C_e), asm.matrix(eta[:, None, None] * K_e)
+
+
+def _spring_matrices(model: FEModel, ndof: int):
+    springs = model.springs
+    K_e, C_e = spring_matrices(np.array([s.stiffness for s in springs]),
+                               np.array([s.axes for s in springs]),
+                               np.array([s.damping for s in springs]))
+    asm = Assembler(element_dofs(np.array([s.nodes for s in springs])), ndof)
+    return asm.matrix(K_e), asm.matrix(C_e)

@@ -68,3 +68,45 @@ def test_offset_transform_is_rigid_motion():
     moved = offset_transform(d)[0] @ np.r_[t, theta]
     np.testing.assert_allclose(moved[:3], t + np.cross(theta, d[0]), atol=1e-15)
     np.testing.assert_allclose(moved[3:], theta)
+
+
+def test_two_rigid_bodies_joined_by_a_spring(tmp_path):
+    """Free two-mass system: 6 zero modes, then omega^2 = k (1/m1 + 1/m2) per direction."""
+    from fe_builders import write_inp, write_toml
+
+    from fem.analysis import modal_analysis
+    from fem.loader import load_fe_model
+
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])  # nodes 1, 2 coincide
+    write_inp(tmp_path / "two.inp", pts, [("line", np.array([[0, 1], [2, 3]]))],
+              {"a": [np.array([0])], "b": [np.array([1])]})
+    m1, m2, k = 3.0, 5.0, np.array([1e4, 2e4, 4e4])
+    J = np.eye(3) * 0.01
+    path = write_toml(tmp_path / "two.toml", f"""
+[mesh]
+file = "two.inp"
+[[rigid_links]]
+set = "a"
+reference = [1.0, 0.0, 0.0]
+[[rigid_links]]
+set = "b"
+reference = [2.0, 0.0, 0.0]
+[[point_masses]]
+position = [0.0, 0.0, 0.0]
+mass = {m1}
+inertia = {J.tolist()}
+[[point_masses]]
+position = [2.0, 0.0, 0.0]
+mass = {m2}
+inertia = {J.tolist()}
+[[springs]]
+position = [1.0, 0.0, 0.0]
+sets = ["a", "b"]
+stiffness = {k.tolist()}
+rotational_stiffness = [1e3, 1e3, 1e3]
+""")
+    res = modal_analysis(load_fe_model(path), 12)
+    assert res.zero_modes == 6 and res.expected_zero_modes == 6
+    # axial mode: masses 1 m from the spring along x, pure relative translation
+    axial = np.sqrt(k[0] * (1 / m1 + 1 / m2)) / (2 * np.pi)
+    assert np.min(np.abs(res.frequencies_hz[6:] / axial - 1)) < 1e-9
