@@ -167,3 +167,17 @@ def test_star_scales_every_mount(model) -> None:
 def test_split_coherent_needs_a_split(model) -> None:
     with pytest.raises(ModelError, match=r"only with layout\.points=4"):
         apply_variant(model, {"layout.split_coherent": 0.0})
+
+
+def test_table_6_1_roll_peaks(model) -> None:
+    # Thesis Table 6.1, roll row (MSP, Hz) for front stiffness K1, 0.75 K1, 0.5 K1 times rear
+    # stiffness K2, 1.25 K2, 1.5 K2, 1.75 K2. The thesis drove the model with measured input
+    # PSDs, which are not available; the roll spectrum has one dominant resonance in every
+    # variant, so its peak bin does not depend on the input shape and the flat input must
+    # land on the same 0.25 Hz bins. (The other rows choose between competing peaks whose
+    # heights depend on the input levels; only the baseline is compared for them.)
+    thesis_roll = [8.5, 8.5, 8.5, 8.5, 7.25, 7.25, 7.25, 7.25, 6.0, 6.0, 6.0, 6.0]
+    result = run_sweep(model, [parse_setting("mounts.front.stiffness_scale=1,0.75,0.5"),
+                               parse_setting("mounts.rear.stiffness_scale=1,1.25,1.5,1.75")])
+    roll = result.dof_names.index("roll")
+    assert list(result.msp_hz[1:, roll]) == thesis_roll
