@@ -57,6 +57,13 @@ class FESystem:
         """Total DOFs, six per node."""
         return self.K.shape[0]
 
+    @property
+    def fixed(self) -> np.ndarray:
+        """DOFs fixed by supports, (ndof,) bool on the full numbering."""
+        mask = np.zeros(self.ndof, dtype=bool)
+        mask[self.reduction.kept[self.reduction.fixed]] = True
+        return mask
+
     def reduced(self) -> tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray]:
         """``T^T K T``, ``T^T M T`` and the fixed mask of the reduced unknowns."""
         r = self.reduction
