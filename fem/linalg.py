@@ -1,13 +1,31 @@
 """Sparse factorisation backends for shift-invert eigensolvers.
 
-:func:`factorize` returns a solver for ``A x = b`` with ``A`` sparse symmetric;
-the backend is chosen once: MKL PARDISO (``pypardiso``) when importable, else
-scipy's SuperLU.  Set ``CABDYN_SOLVER=superlu`` to force the pure-scipy path.
+:func:`factorize` returns a solver for ``A x = b`` with ``A`` sparse and
+symmetric.  The backend is chosen once: MKL PARDISO (through the ``pypardiso``
+package) when importable, else scipy's SuperLU.  Set ``CABDYN_SOLVER=superlu``
+to force the pure-scipy path.
+
+PARDISO is driven on the upper triangle only, as a symmetric matrix: a
+Cholesky factorisation (``mtype = 2``) first, which is what a shift-invert
+``K - sigma M`` with ``sigma < 0`` needs, and the symmetric indefinite
+Bunch-Kaufman factorisation (``mtype = -2``) if Cholesky meets a non-positive
+pivot.  Compared with the general unsymmetric driver this halves the factor's
+memory and roughly halves the factorisation time.  The solve phase is called
+directly, so that each Lanczos step costs one forward and one backward
+substitution and no re-check of the matrix; the factor is released when the
+returned ``solve`` is garbage-collected.
+
+References
+----------
+O. Schenk, K. Gaertner, "Solving unsymmetric sparse systems of linear equations
+with PARDISO", Future Gener. Comput. Syst. 20 (2004) 475-487.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
+import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -15,6 +33,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 Solve = Callable[[np.ndarray], np.ndarray]
+
+
+class FactorizationError(RuntimeError):
+    """The matrix could not be factorised (singular or numerically so)."""
 
 
 def available_backends() -> tuple[str, ...]:
@@ -42,34 +64,152 @@ def default_backend() -> str:
 
 
 def factorize(a: sp.spmatrix | sp.sparray, backend: str | None = None) -> Solve:
-    """Factorise sparse ``a`` once and return ``solve(b)``.
+    """Factorise sparse symmetric ``a`` once and return ``solve(b)``.
 
     Parameters
     ----------
     a : (n, n) sparse matrix
-        Square, nonsingular (symmetric in every use within cabdyn).
+        Square, symmetric, nonsingular.
     backend : {"pardiso", "superlu"}, optional
         Defaults to :func:`default_backend`.
 
     Returns
     -------
     solve : callable
-        ``solve(b)`` for ``b`` of shape ``(n,)`` or ``(n, k)``.
+        ``solve(b)`` for ``b`` of shape ``(n,)`` or ``(n, k)``, same shape out.
+
+    Raises
+    ------
+    FactorizationError
+        If ``a`` is singular (a ``RuntimeError``).
     """
     backend = backend or default_backend()
-    a = sp.csr_matrix(a)
     if backend == "pardiso":
-        import pypardiso
-
-        solver = pypardiso.PyPardisoSolver()
-        solver.set_matrix_type(11)  # real nonsymmetric storage: robust for indefinite shifts
-        solver.factorize(a)
-
-        def solve(b: np.ndarray) -> np.ndarray:
-            return solver.solve(a, np.ascontiguousarray(b, dtype=float))
-
-        return solve
+        return _PardisoFactor(a).solve
     if backend == "superlu":
-        lu = spla.splu(sp.csc_matrix(a))
+        try:
+            lu = spla.splu(sp.csc_matrix(a))
+        except RuntimeError as exc:
+            raise FactorizationError(str(exc)) from exc
         return lu.solve
     raise ValueError(f"unknown factorisation backend {backend!r}")
+
+
+#: Iterative-refinement steps after each PARDISO solve.  Shift-invert with a tiny
+#: negative shift makes ``K - sigma M`` nearly singular (condition ~1e8 for a free
+#: structure); refinement restores full accuracy of the solve.
+ITERATIVE_REFINEMENT = 2
+
+_SPD, _SYMMETRIC_INDEFINITE = 2, -2
+_ANALYSE_FACTOR, _SOLVE, _RELEASE = 12, 33, -1
+
+
+def _upper_with_diagonal(a: sp.spmatrix | sp.sparray) -> sp.csr_matrix:
+    """Upper triangle in canonical CSR, every diagonal entry stored (PARDISO needs it)."""
+    upper = sp.triu(sp.coo_matrix(a), format="coo")
+    n = upper.shape[0]
+    diag = np.arange(n)
+    rows = np.concatenate([upper.row, diag])
+    cols = np.concatenate([upper.col, diag])
+    data = np.concatenate([upper.data, np.zeros(n)])
+    upper = sp.csr_matrix((data, (rows, cols)), shape=(n, n))  # explicit zeros are kept
+    upper.sort_indices()
+    return upper
+
+
+class _PardisoFactor:
+    """One PARDISO factorisation of the upper triangle of a symmetric matrix."""
+
+    def __init__(self, a: sp.spmatrix | sp.sparray) -> None:
+        import pypardiso
+
+        upper = _upper_with_diagonal(a)
+        self.n = upper.shape[0]
+        self._data = np.ascontiguousarray(upper.data, dtype=np.float64)
+        self._ia = (upper.indptr + 1).astype(np.int32)
+        self._ja = (upper.indices + 1).astype(np.int32)
+        self._solver = pypardiso.PyPardisoSolver()
+        try:
+            self._factor(_SPD)
+        except FactorizationError:
+            _release(self._solver, self._ia, self._ja, self._data)
+            self._factor(_SYMMETRIC_INDEFINITE)
+            perturbed = int(self._solver.iparm[13])
+            if perturbed:
+                _release(self._solver, self._ia, self._ja, self._data)
+                raise FactorizationError(
+                    f"matrix is numerically singular ({perturbed} perturbed pivots)"
+                ) from None
+        weakref.finalize(self, _release, self._solver, self._ia, self._ja, self._data)
+
+    def _factor(self, mtype: int) -> None:
+        self._solver.pt[:] = 0
+        iparm = self._solver.iparm
+        iparm[:] = 0
+        iparm[0] = 1  # use the values below, defaults (0) elsewhere
+        iparm[1] = 2  # METIS nested-dissection ordering
+        iparm[7] = ITERATIVE_REFINEMENT
+        iparm[9] = 8  # pivot perturbation 1e-8 (symmetric default)
+        iparm[17] = -1  # report the number of entries in the factor
+        iparm[20] = 1  # Bunch-Kaufman pivoting (indefinite case)
+        self._solver.set_matrix_type(mtype)
+        self._call(_ANALYSE_FACTOR, np.zeros((self.n, 1), order="F"))
+
+    def _call(self, phase: int, b: np.ndarray) -> np.ndarray:
+        s = self._solver
+        x = np.zeros_like(b)
+        error = ctypes.c_int32(0)
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        f64 = ctypes.POINTER(ctypes.c_double)
+        s._mkl_pardiso(
+            s.pt.ctypes.data_as(ctypes.POINTER(s._pt_type[0])),
+            ctypes.byref(ctypes.c_int32(1)),
+            ctypes.byref(ctypes.c_int32(1)),
+            ctypes.byref(ctypes.c_int32(s.mtype)),
+            ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(self.n)),
+            self._data.ctypes.data_as(f64),
+            self._ia.ctypes.data_as(i32),
+            self._ja.ctypes.data_as(i32),
+            s.perm.ctypes.data_as(i32),
+            ctypes.byref(ctypes.c_int32(b.shape[1])),
+            s.iparm.ctypes.data_as(i32),
+            ctypes.byref(ctypes.c_int32(0)),
+            b.ctypes.data_as(f64),
+            x.ctypes.data_as(f64),
+            ctypes.byref(error),
+        )
+        if error.value != 0:
+            raise FactorizationError(
+                f"PARDISO error {error.value} (mtype {s.mtype}, phase {phase})"
+            )
+        return x
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=np.float64)
+        rhs = np.asfortranarray(b.reshape(self.n, -1))
+        return np.ascontiguousarray(self._call(_SOLVE, rhs)).reshape(b.shape)
+
+
+def _release(solver, ia: np.ndarray, ja: np.ndarray, data: np.ndarray) -> None:
+    """Free PARDISO's internal memory for this factor (phase -1)."""
+    error = ctypes.c_int32(0)
+    i32 = ctypes.POINTER(ctypes.c_int32)
+    solver._mkl_pardiso(
+        solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
+        ctypes.byref(ctypes.c_int32(1)),
+        ctypes.byref(ctypes.c_int32(1)),
+        ctypes.byref(ctypes.c_int32(solver.mtype)),
+        ctypes.byref(ctypes.c_int32(_RELEASE)),
+        ctypes.byref(ctypes.c_int32(ia.size - 1)),
+        data.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+        ia.ctypes.data_as(i32),
+        ja.ctypes.data_as(i32),
+        solver.perm.ctypes.data_as(i32),
+        ctypes.byref(ctypes.c_int32(1)),
+        solver.iparm.ctypes.data_as(i32),
+        ctypes.byref(ctypes.c_int32(0)),
+        None,
+        None,
+        ctypes.byref(error),
+    )
