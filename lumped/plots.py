@@ -21,7 +21,8 @@ def plot_location_psd(
     path: Path,
 ) -> Path:
     """One figure of a location's acceleration PSDs: translations and rotations in two
-    panels, log y axis, each main spectral peak labelled with its frequency.
+    panels, log y axis, the main peak and up to two other prominent peaks of each
+    curve labelled with their frequencies.
 
     Parameters
     ----------
@@ -60,11 +61,26 @@ def plot_location_psd(
     return path
 
 
+def labelled_peaks(g: np.ndarray, count: int = 3, decades: float = 1.0) -> np.ndarray:
+    """Indices of the (at most ``count``) highest peaks of ``g`` that stand at least
+    ``decades`` above their surroundings on a log scale, the main peak always first."""
+    from scipy.signal import find_peaks
+
+    logg = np.log10(np.where(g > 0.0, g, np.nan))
+    logg = np.nan_to_num(logg, nan=np.nanmin(logg) if np.any(g > 0.0) else 0.0)
+    padded = np.concatenate([[-np.inf], logg, [-np.inf]])  # edges may be peaks too
+    found, _ = find_peaks(padded, prominence=decades)
+    found = found - 1
+    main = int(np.argmax(g))
+    others = [int(k) for k in found[np.argsort(g[found])[::-1]] if k != main]
+    return np.array([main, *others][:count], dtype=int)
+
+
 def _curve(ax: object, f: np.ndarray, g: np.ndarray, label: str) -> None:
     positive = g > 0.0
     if not np.any(positive):
         return
     (line,) = ax.plot(f[positive], g[positive], label=label)  # type: ignore[attr-defined]
-    k = int(np.argmax(g))
-    ax.annotate(f"{f[k]:g} Hz", (f[k], g[k]), textcoords="offset points",  # type: ignore
-                xytext=(3, 4), fontsize=8, color=line.get_color())
+    for k in labelled_peaks(g):
+        ax.annotate(f"{f[k]:g} Hz", (f[k], g[k]), textcoords="offset points",  # type: ignore
+                    xytext=(3, 4), fontsize=7, color=line.get_color())

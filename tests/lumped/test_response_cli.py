@@ -142,3 +142,15 @@ def test_failed_plotting_leaves_the_directory_untouched(tmp_path: Path, capsys,
     # All or nothing: the first figure was drawn but must not have replaced the old file.
     assert sorted(p.name for p in out.iterdir()) == ["psd_centroid.png"]
     assert (out / "psd_centroid.png").read_bytes() == b"old"
+
+
+def test_plot_labels_the_main_and_prominent_peaks() -> None:
+    from lumped.plots import labelled_peaks
+
+    f = np.linspace(0.25, 28.0, 112)
+    # Three resonances built in at 2.5, 15 and 26.5 Hz (15 Hz the highest), a ripple of
+    # less than a decade at 8 Hz that must not be labelled.
+    g = (1 / ((f - 2.5) ** 2 + 0.01) + 10 / ((f - 15) ** 2 + 0.01)
+         + 0.5 / ((f - 26.5) ** 2 + 0.01) + 0.01 + 0.003 * np.exp(-((f - 8) ** 2)))
+    assert list(f[labelled_peaks(g)]) == [15.0, 2.5, 26.5]
+    assert list(f[labelled_peaks(g, count=1)]) == [15.0]
