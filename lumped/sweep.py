@@ -321,12 +321,13 @@ def run_sweep(
     groups: dict[int, list[int]] = {}
     for i, v in enumerate(variants):
         groups.setdefault(len(v.excitation.inputs), []).append(i)
+    batches = [members[i:i + chunk] for members in groups.values()
+               for i in range(0, len(members), chunk)]
     done = 0
-    for members in groups.values():
-        for start in range(0, len(members), chunk):
-            idx = members[start:start + chunk]
-            _evaluate(variants, idx, location, out)
-            done += len(idx)
+    for idx in batches:
+        _evaluate(variants, idx, location, out)
+        done += len(idx)
+        if len(batches) > 1:  # report only sweeps that take several batches
             progress(done, n, "variants")
     return SweepResult(tuple(s.key for s in settings), tuple(assignments), location,
                        model.axes.motion_names, out["nat"], out["rms"], out["peak"],
