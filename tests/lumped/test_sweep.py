@@ -32,8 +32,11 @@ def test_batched_sweep_equals_one_at_a_time(model) -> None:
     settings = [parse_setting("mounts.front.stiffness_scale=1,0.75,0.5"),
                 parse_setting("mounts.rear.damping_scale=1,1.6"),
                 parse_setting("layout.front_half_spacing=0.465,0.765")]
-    result = run_sweep(model, settings, location="driver-seat", chunk=5)  # several chunks
+    calls: list[tuple[int, int]] = []
+    result = run_sweep(model, settings, location="driver-seat", chunk=5,  # several batches
+                       progress=lambda done, total, label: calls.append((done, total)))
     assert len(result.assignments) == 1 + 3 * 2 * 2
+    assert calls == [(5, 13), (10, 13), (13, 13)]
     for i, a in enumerate(result.assignments):
         # The unbatched path: assemble one variant and run the ordinary random response.
         one = random_response(apply_variant(model, a)).location("driver-seat")
