@@ -223,3 +223,38 @@ def test_point_named_centroid_is_rejected() -> None:
     data["points"] = [{"name": "centroid", "position": [0.0, 0.0, 0.0]}]
     with pytest.raises(ModelError, match="'centroid' is reserved"):
         random_response(build(data))
+
+
+def test_weightings_follow_the_axis_labels() -> None:
+    from lumped.model import AxisLabels
+    from lumped.random import axis_weightings
+
+    # ISO 2631-1 seat surface: Wk on the vertical axis, Wd on both horizontal ones, We on
+    # the rotations, whichever global axis the model calls vertical.
+    assert axis_weightings(AxisLabels()) == ("Wd", "Wk", "Wd", "We", "We", "We")
+    z_up = AxisLabels(lateral="y", vertical="z", longitudinal="x")
+    assert axis_weightings(z_up) == ("Wd", "Wd", "Wk", "We", "We", "We")
+
+
+def test_track_delay_uses_the_labelled_longitudinal_axis() -> None:
+    # The same cab described with x longitudinal, y lateral, z vertical: coordinates
+    # permuted (x_new = z_old, y_new = x_old, z_new = y_old), so the front-to-rear delay
+    # must be unchanged: (0.962 + 0.573) / V.
+    data = br400_data()
+    perm = [2, 0, 1]
+    for m in data["mounts"]:
+        for key in ("position", "stiffness", "damping"):
+            m[key] = [m[key][i] for i in perm]
+    inertia = np.array(data["body"]["inertia"])
+    data["body"]["inertia"] = inertia[np.ix_(perm, perm)].tolist()
+    data["points"] = []
+    data["axes"] = {"lateral": "y", "vertical": "z", "longitudinal": "x"}
+    exc = flat_excitation()
+    exc["inputs"] = [{"mount": "front-left", "direction": "z", "psd": 1.0, "track": "t"},
+                     {"mount": "rear", "direction": "z", "psd": 1.0, "track": "t"}]
+    exc["vehicle"] = {"speed": 2.0}
+    data["excitation"] = exc
+    model = build(data)
+    S = input_spectral_matrix(model.excitation, mount_longitudinal(model))
+    f = model.excitation.frequencies
+    assert np.allclose(S[:, 1, 0], np.exp(-2j * np.pi * f * (0.962 + 0.573) / 2.0))
