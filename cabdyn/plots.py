@@ -39,7 +39,7 @@ def mac_heatmap(
     title: str = "MAC (lumped x FE)",
     highlight: Sequence[tuple[int, int]] = (),
 ) -> Path:
-    """A heat map of a MAC matrix with its values written in the cells.
+    """A heat map of a MAC matrix with its values written in the cells (below 0.005: blank).
 
     Parameters
     ----------
@@ -56,10 +56,9 @@ def mac_heatmap(
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * n + 2.5), 0.55 * p + 2.2))
     try:
         im = ax.imshow(mac, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
-        for i in range(p):
-            for j in range(n):
-                ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=7,
-                        color="white" if mac[i, j] > 0.6 else "black")
+        for i, j in zip(*np.nonzero(mac >= 0.005)):  # blank cells read as 0.00
+            ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=7,
+                    color="white" if mac[i, j] > 0.6 else "black")
         for i, j in highlight:
             ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="red"))
         ax.set_xticks(range(n), col_labels, rotation=90, fontsize=7)

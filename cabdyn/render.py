@@ -286,6 +286,7 @@ def render_modes(
     views: Sequence[str] = VIEWS,
     sheet: bool = True,
     gif: bool = False,
+    gif_frames: int = 16,
     progress: Progress = no_progress,
 ) -> list[Path]:
     """Render every mode of ``modes`` into ``out``.
@@ -312,7 +313,8 @@ def render_modes(
                 if sheet:
                     written.append(save_png(tile(images), out / f"{stem}_sheet.png"))
                 if gif_canvas is not None:
-                    written.append(render_gif(modes, i, out / f"{stem}.gif", canvas=gif_canvas))
+                    written.append(render_gif(modes, i, out / f"{stem}.gif", frames=gif_frames,
+                                               canvas=gif_canvas))
                 progress(i + 1, modes.count, "rendering modes")
         finally:
             if gif_canvas is not None:

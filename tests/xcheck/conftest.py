@@ -74,3 +74,39 @@ def write_box_model(folder: Path, *, youngs_modulus: float = 2.1e11, thickness: 
 def box_model(tmp_path: Path) -> Path:
     """Path of the box model file (real steel, 2 mm skin)."""
     return write_box_model(tmp_path)
+
+
+@pytest.fixture
+def make_box(tmp_path: Path):
+    """A factory: ``make_box(**options)`` writes a box model into a fresh folder."""
+    counter = iter(range(1000))
+
+    def make(**options) -> Path:
+        folder = tmp_path / f"box{next(counter)}"
+        folder.mkdir()
+        return write_box_model(folder, **options)
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def box_modes():
+    """Two mode shapes on the box surface plus two beam lines, without any FE solve.
+
+    Mode 3 is a rigid roll about the longitudinal axis through the centre; mode 7
+    a half-sine bulge of the top panel.
+    """
+    from cabdyn.render import ModeSet
+
+    pts, quads = box_surface()
+    centre = pts.mean(axis=0)
+    roll = np.cross([0.0, 0.0, 1.0], pts - centre)
+    bulge = np.zeros_like(pts)
+    top = np.isclose(pts[:, 1], pts[:, 1].max())
+    bulge[top, 1] = (np.sin(np.pi * pts[top, 0] / 1.6) * np.sin(np.pi * pts[top, 2] / 2.0))
+    rotations = np.stack([np.tile([0.0, 0.0, 1.0], (len(pts), 1)), np.zeros_like(pts)])
+    lines = quads[:2, :2]
+    return ModeSet(points=pts, cells=(("quad", quads), ("line", lines)),
+                   displacements=np.stack([roll, bulge]), rotations=rotations,
+                   frequencies_hz=np.array([8.42, 31.0]), labels=("roll", "structural"),
+                   numbers=np.array([3, 7]))

@@ -1,0 +1,102 @@
+"""The ``compare``, ``render`` and ``run`` command-line contract."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cabdyn import render
+from cabdyn.cli import main
+
+
+def test_compare_json_has_the_contract_keys(box_model, capsys):
+    assert main(["compare", str(box_model), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    n_fe = len(data["fe_frequencies_hz"])
+    assert len(data["lumped_frequencies_hz"]) == 6
+    assert len(data["rigid_fraction"]) == n_fe
+    assert np.asarray(data["mac"]).shape == (6, n_fe)
+    assert len(data["pairs"]) == 6
+    for pair in data["pairs"]:
+        assert set(pair) >= {"lumped", "fe", "mac", "frequency_error_pct"}
+        f_l = data["lumped_frequencies_hz"][pair["lumped"]]
+        f_fe = data["fe_frequencies_hz"][pair["fe"]]
+        assert pair["frequency_error_pct"] == pytest.approx(100 * (f_fe - f_l) / f_l)
+        assert pair["mac"] == pytest.approx(data["mac"][pair["lumped"]][pair["fe"]])
+    assert sorted(p["lumped"] for p in data["pairs"]) == list(range(6))
+
+
+def test_compare_stiffened_pairs_the_first_six_modes(box_model, capsys):
+    assert main(["compare", str(box_model), "--json", "--stiffen", "1e5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["stiffness_scale"] == 1e5
+    assert [p["fe"] for p in data["pairs"]] == list(range(6))
+    assert max(abs(p["frequency_error_pct"]) for p in data["pairs"]) < 0.1
+
+
+def test_compare_table_output(box_model, capsys):
+    assert main(["compare", str(box_model)]) == 0
+    out = capsys.readouterr().out
+    assert "structural FE modes:" in out
+    assert out.count("\n") >= 8
+
+
+@pytest.mark.parametrize("command", ["compare", "render", "run"])
+def test_missing_file_exits_2_without_traceback(tmp_path, capsys, command):
+    argv = [command, str(tmp_path / "none.toml")]
+    if command != "compare":
+        argv += ["--out", str(tmp_path / "out")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "none.toml: model file not found" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_invalid_model_exits_2_naming_the_key(box_model, capsys):
+    text = box_model.read_text().replace("thickness = 0.002", "thickness = -0.002")
+    box_model.write_text(text)
+    assert main(["compare", str(box_model), "--json"]) == 2
+    assert "shells[0].thickness" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "abc", "inf"])
+def test_bad_stiffen_value_exits_2(box_model, value, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", str(box_model), "--stiffen", value])
+    assert exc.value.code == 2
+
+
+def test_render_writes_and_prints_the_pngs(box_model, tmp_path, capsys):
+    out = tmp_path / "img"
+    assert main(["render", str(box_model), "--out", str(out), "--modes", "1"]) == 0
+    printed = [Path(line) for line in capsys.readouterr().out.split()]
+    assert sorted(p.name for p in printed) == sorted(
+        ["mode_01_iso.png", "mode_01_front.png", "mode_01_side.png", "mode_01_top.png",
+         "mode_01_sheet.png"])
+    assert all(p.is_file() and p.parent == out for p in printed)
+
+
+def test_run_writes_everything_or_nothing(box_model, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+
+    def broken(modes, folder, **kwargs):
+        Path(folder).mkdir(parents=True)
+        (Path(folder) / "mode_01_iso.png").write_bytes(b"half")  # a file already staged
+        raise OSError("simulated failure while rendering")
+
+    monkeypatch.setattr(render, "render_modes", broken)
+    with pytest.raises(OSError, match="simulated"):
+        main(["run", str(box_model), "--out", str(out)])
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")]
+    monkeypatch.undo()
+    assert main(["run", str(box_model), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert (out / "report.html").is_file() and (out / "report.md").is_file()
+    assert (out / "paraview" / "modes.xdmf").is_file()
+    assert "report.html" in captured.out
+    assert "rendering modes" in captured.err  # progress on stderr

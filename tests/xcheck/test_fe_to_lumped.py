@@ -1,0 +1,127 @@
+"""FE model -> lumped model, the stiff-cab limit and the Rayleigh-Ritz bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from cabdyn.errors import ModelError
+from cabdyn.fe_to_lumped import lumped_from_fe, scale_stiffness
+from cabdyn.pipeline import analyse
+from fem.loader import load_fe_model
+from fem.massprops import mass_properties
+from fem.rigid import rigid_body_vectors
+from fem.system import build_system
+from lumped.assembly import assemble
+
+
+def test_lumped_body_is_the_fe_mass_properties_on_the_fe_mounts(box_model):
+    model = load_fe_model(box_model)
+    system = build_system(model)
+    lumped = lumped_from_fe(model, system)
+    props = mass_properties(system.M, system.coords)
+    assert lumped.body.mass == pytest.approx(props.mass_kg, rel=1e-14)
+    np.testing.assert_allclose(lumped.body.centroid, props.centroid_m, rtol=1e-14)
+    np.testing.assert_allclose(lumped.body.inertia, props.inertia_kgm2, rtol=1e-14)
+    # Analytic mass: 2 mm steel skin of the 1.6 x 1.2 x 2.0 m box plus the 80 kg seat.
+    area = 2 * (1.6 * 1.2 + 1.2 * 2.0 + 1.6 * 2.0)
+    assert lumped.body.mass == pytest.approx(7850.0 * 0.002 * area + 80.0, rel=1e-12)
+    assert lumped.mount_names == ("m1", "m2", "m3", "m4")
+    np.testing.assert_allclose(lumped.mounts[3].position, [1.6, 0.0, 2.0])
+    assert lumped.axes.vertical == "y"
+
+
+def test_lumped_model_is_the_rayleigh_ritz_model_on_the_rigid_vectors(box_model):
+    # The rigid-body vectors about the centroid reduce the FE system to R^T K R, R^T M R:
+    # the shells take no strain in a rigid motion, so only the mounts remain.
+    model = load_fe_model(box_model)
+    system = build_system(model)
+    lumped = assemble(lumped_from_fe(model, system))
+    R = rigid_body_vectors(system.coords, mass_properties(system.M, system.coords).centroid_m)
+    KR = R.T @ (system.K @ R)
+    MR = R.T @ (system.M @ R)
+    scale = np.abs(lumped.K).max()
+    np.testing.assert_allclose(KR, lumped.K, atol=1e-8 * scale)
+    np.testing.assert_allclose(MR, lumped.M, atol=1e-10 * np.abs(lumped.M).max())
+
+
+def test_cab_flexibility_lowers_the_mount_frequencies(box_model):
+    # Rayleigh-Ritz: the lumped (rigid-cab) frequencies bound the lowest six FE
+    # frequencies from above, k by k (Courant-Fischer / Cauchy interlacing).
+    result = analyse(box_model)
+    fe = np.sort(result.fe_modes.frequencies_hz)[:6]
+    lumped = result.lumped_modes.frequencies_hz
+    assert np.all(fe <= lumped * (1 + 1e-9))
+    np.testing.assert_allclose(
+        lumped, np.sqrt(sla.eigh(assemble(result.lumped).K, assemble(result.lumped).M,
+                                 eigvals_only=True)) / (2 * np.pi), rtol=1e-12)
+
+
+def test_panel_modes_interleave_yet_six_mount_modes_are_paired(box_model):
+    # The 2 mm skin has panel modes below and among the mount modes: all six lumped
+    # modes must still find an FE partner, and the structural modes are named.
+    result = analyse(box_model)
+    c = result.comparison
+    assert len(c.pairs) == 6
+    top = max(c.fe_frequencies_hz[p.fe] for p in c.pairs)
+    below = [j for j in c.structural if c.fe_frequencies_hz[j] < top]
+    assert len(below) >= 3
+    assert all(p.mac > 0.9 for p in c.pairs)
+    assert all(result.fe_labels[j] == "structural" for j in c.structural)
+
+
+@pytest.mark.parametrize("mounts", [3, 4])
+def test_stiff_cab_limit_matches_the_lumped_model(make_box, mounts):
+    # With E scaled by 1e5 the cab's own modes move up by sqrt(1e5) ~ 316 times (above
+    # 500 Hz here) and the mount modes become those of the rigid body: the issue asks
+    # for 0.1 % on the frequencies and MAC >= 0.999 on the pairs.
+    model = make_box(mounts=mounts)
+    result = analyse(model, stiffness_scale=1e5)
+    c = result.comparison
+    assert [p.fe for p in c.pairs] == list(range(6))
+    errors = np.array([p.frequency_error_pct for p in c.pairs])
+    assert np.abs(errors).max() < 0.1
+    assert min(p.mac for p in c.pairs) >= 0.999
+    np.testing.assert_allclose(c.rigid_fraction[:6], 1.0, atol=1e-4)
+    assert c.fe_frequencies_hz[6] > 10 * c.lumped_frequencies_hz.max()
+
+
+def test_stiff_cab_frequencies_have_converged(box_model):
+    # "E scaled up until the paired frequencies stop changing": 1e5 and 1e6 agree.
+    model = box_model
+    f5 = analyse(model, stiffness_scale=1e5).comparison
+    f6 = analyse(model, stiffness_scale=1e6).comparison
+    a = f5.fe_frequencies_hz[f5.paired_fe]
+    b = f6.fe_frequencies_hz[f6.paired_fe]
+    np.testing.assert_allclose(a, b, rtol=2e-4)
+
+
+def test_scale_stiffness_scales_moduli_only(box_model):
+    model = load_fe_model(box_model)
+    stiff = scale_stiffness(model, 1e3)
+    a, b = build_system(model), build_system(stiff)
+    assert stiff.shells[0].material.youngs_modulus == pytest.approx(2.1e14)
+    assert stiff.shells[0].material.shear_modulus == pytest.approx(
+        model.shells[0].material.shear_modulus * 1e3)
+    assert (a.M - b.M).count_nonzero() == 0
+    # K = K_shell + K_mounts: the shell part scales by exactly 1e3.
+    K_mounts = (1e3 * a.K - b.K) / (1e3 - 1.0)
+    R = rigid_body_vectors(a.coords, np.zeros(3))
+    np.testing.assert_allclose(R.T @ (K_mounts @ R), R.T @ (a.K @ R),
+                               atol=1e-6 * np.abs(R.T @ (a.K @ R)).max())
+
+
+@pytest.mark.parametrize("factor", [0.0, -1.0, float("inf"), float("nan")])
+def test_scale_stiffness_rejects_bad_factors(box_model, factor):
+    with pytest.raises(ModelError, match="stiffness scale"):
+        scale_stiffness(load_fe_model(box_model), factor)
+
+
+def test_model_without_mounts_is_an_error(make_box):
+    path = make_box(mounts=0)
+    text = path.read_text() + '\n[[supports]]\nset = "skin"\n'
+    path.write_text(text)
+    model = load_fe_model(path)
+    with pytest.raises(ModelError, match=r"no \[\[mounts\]\]"):
+        lumped_from_fe(model)

@@ -1,0 +1,80 @@
+"""The whole run: files produced, report content, all-or-nothing writing."""
+
+from __future__ import annotations
+
+import json
+
+import meshio
+import numpy as np
+import pytest
+
+from cabdyn import pipeline, report
+from cabdyn.errors import ModelError
+
+
+def _analysed(box_model):
+    return pipeline.analyse(box_model)
+
+
+def test_write_outputs_produces_the_report_set(box_model, tmp_path):
+    result = _analysed(box_model)
+    out = tmp_path / "out"
+    written = pipeline.write_outputs(result, out, thesis=True, render_indices=np.array([0, 2]))
+    names = {p.as_posix() for p in written.files}
+    assert {"results.json", "report.html", "report.md", "mac.png", "mac_weighted.png",
+            "frequencies.png", "paraview/modes.xdmf", "paraview/modes.vtu",
+            "modes/mode_01_sheet.png", "modes/mode_03_iso.png"} <= names
+    assert all((out / n).is_file() for n in names)
+    page = (out / "report.html").read_text()
+    # Self-contained: every image inline, no link to a file beside it.
+    assert page.count('src="data:image/png;base64,') == 3 + 2
+    assert ".png\"" not in page
+    md = (out / "report.md").read_text()
+    assert "![MAC (lumped x FE)](mac.png)" in md
+    # The thesis columns of Tables 3.3, 4.1 and 4.4 appear with the published values.
+    for value in ("623.18", "719.00", "8.32", "26.62", "7.00", "20.17"):
+        assert value in md
+    data = json.loads((out / "results.json").read_text())
+    assert len(data["pairs"]) == 6
+    assert np.asarray(data["mac"]).shape == (6, len(data["fe_frequencies_hz"]))
+    vtu = meshio.read(out / "paraview" / "modes.vtu")
+    assert len(vtu.point_data) == 2 * len(data["fe_frequencies_hz"])
+
+
+def test_report_tables_carry_the_computed_numbers(box_model):
+    result = _analysed(box_model)
+    blocks = report.build_blocks(result, {}, [], thesis=False)
+    md = report.to_markdown(blocks)
+    p = result.comparison.pairs[0]
+    assert f"{result.comparison.fe_frequencies_hz[p.fe]:.3f}" in md
+    assert f"{p.frequency_error_pct:.1f}" in md
+    assert f"{result.mass.mass_kg:.2f}" in md
+    assert "623.18" not in md  # no thesis values for a model that is not the BR-400
+
+
+def test_failed_run_leaves_nothing_behind(box_model, tmp_path, monkeypatch):
+    result = _analysed(box_model)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("old")
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(report, "write_reports", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        pipeline.write_outputs(result, out, render_indices=np.array([0]))
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]  # no staging left
+
+
+def test_missing_model_file_is_a_model_error(tmp_path):
+    with pytest.raises(ModelError, match="not found"):
+        pipeline.analyse(tmp_path / "none.toml")
+
+
+def test_builtin_model_path_is_in_the_meshes_package():
+    path = pipeline.builtin_model_path()
+    assert path.name == "cab.toml"
+    assert path.parent.name == "br400"
+    assert path.parent.parent.name == "meshes"
