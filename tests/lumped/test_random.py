@@ -258,3 +258,29 @@ def test_track_delay_uses_the_labelled_longitudinal_axis() -> None:
     S = input_spectral_matrix(model.excitation, mount_longitudinal(model))
     f = model.excitation.frequencies
     assert np.allclose(S[:, 1, 0], np.exp(-2j * np.pi * f * (0.962 + 0.573) / 2.0))
+
+
+def test_response_is_invariant_under_relabelling_the_axes() -> None:
+    # A cyclic relabelling x_new = z_old, y_new = x_old, z_new = y_old is a proper rotation:
+    # every PSD and ISO value must reappear on the relabelled DOF, to round-off.
+    perm = [2, 0, 1]
+    old = br400_data(flat_excitation())
+    new = br400_data(flat_excitation())
+    for m in new["mounts"]:
+        for key in ("position", "stiffness", "damping"):
+            m[key] = [m[key][i] for i in perm]
+    for p in new["points"]:
+        p["position"] = [p["position"][i] for i in perm]
+    inertia = np.array(new["body"]["inertia"])
+    new["body"]["inertia"] = inertia[np.ix_(perm, perm)].tolist()
+    new["axes"] = {"lateral": "y", "vertical": "z", "longitudinal": "x"}
+    rename = {"x": "y", "y": "z", "z": "x"}
+    for item in new["excitation"]["inputs"]:
+        item["direction"] = rename[item["direction"]]
+    a, b = random_response(build(old)), random_response(build(new))
+    dofs = perm + [3 + i for i in perm]
+    for name in ("centroid", "seat"):
+        la, lb = a.location(name), b.location(name)
+        assert np.allclose(lb.psd, la.psd[:, dofs], rtol=1e-9, atol=1e-12 * la.psd.max())
+        assert np.allclose(lb.weighted_rms, la.weighted_rms[dofs], rtol=1e-9)
+        assert lb.a_v == pytest.approx(la.a_v, rel=1e-12)
