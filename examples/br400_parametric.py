@@ -28,9 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from examples.br400_modes import motion_frequencies
 from lumped.loader import builtin_model_path, load_model
 from lumped.model import LumpedModel
-from lumped.sweep import Setting, SweepResult, run_sweep
+from lumped.modes import undamped_modes
+from lumped.sweep import Setting, SweepResult, apply_variant, run_sweep
 
 #: DOF indices in the row order of the thesis's tables: bounce, longitudinal,
 #: pitch, roll, yaw, lateral (storage order x, y, z, rx, ry, rz).
@@ -74,6 +76,9 @@ class Study:
         The same on the fine grid (resolved peaks, converged RMS).
     fine_a_v : (n_var,) float [m/s^2]
         ISO 2631-1 vibration total value on the fine grid.
+    motion_hz : (n_var, 6) float [Hz]
+        Per DOF, the natural frequency of the mode with the largest kinetic-energy
+        share of that DOF (:func:`examples.br400_modes.motion_frequencies`).
     """
 
     title: str
@@ -89,6 +94,7 @@ class Study:
     fine_peak: np.ndarray
     fine_rms: np.ndarray
     fine_a_v: np.ndarray
+    motion_hz: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,9 +161,12 @@ def evaluate(
     coarse = run_sweep(model, settings, location)
     fine = run_sweep(fine_model(model), settings, location)
     i = _pick(coarse, columns)
+    motion = np.array([motion_frequencies(undamped_modes(apply_variant(model, c)))
+                       for c in columns])
     return Study(title, tuple(labels), tuple(dict(c) for c in columns), location,
                  coarse.dof_names, coarse.natural_hz[i], coarse.msp_hz[i], coarse.peak[i],
-                 coarse.rms[i], fine.msp_hz[i], fine.peak[i], fine.rms[i], fine.a_v[i])
+                 coarse.rms[i], fine.msp_hz[i], fine.peak[i], fine.rms[i], fine.a_v[i],
+                 motion)
 
 
 def stiffness_study(model: LumpedModel) -> Study:
@@ -216,7 +225,7 @@ def _concatenate(title: str, *studies: Study) -> Study:
     """The columns of several studies at one location, side by side."""
     stacked = {name: np.concatenate([getattr(s, name) for s in studies])
                for name in ("natural_hz", "msp_hz", "peak", "rms", "fine_msp_hz",
-                            "fine_peak", "fine_rms", "fine_a_v")}
+                            "fine_peak", "fine_rms", "fine_a_v", "motion_hz")}
     first = studies[0]
     return Study(title, sum((s.labels for s in studies), ()),
                  sum((s.assignments for s in studies), ()), first.location,
@@ -257,6 +266,7 @@ def study_table(study: Study) -> str:
         row(f"f{r + 1} Hz", study.natural_hz[:, r], ".2f")
     for k in THESIS_ROWS:
         name = study.dof_names[k]
+        row(f"{name} mode Hz", study.motion_hz[:, k], ".2f")
         row(f"{name} MSP Hz", study.msp_hz[:, k], "g")
         row(f"{name} RMS (0.25 Hz grid)", study.rms[:, k], ".3g")
         row(f"{name} MSP Hz (fine)", study.fine_msp_hz[:, k], ".3f")
