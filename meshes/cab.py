@@ -291,8 +291,8 @@ def opening_frame(opening: Span, axis: int, value: float,
 SHELL_SETS = ("floor", "roof", "front-wall", "rear-wall", "left-wall", "right-wall",
               "rear-bracket", "front-bracket-left", "front-bracket-right")
 #: Beam sets in output order, which is also the priority when two claim a segment.
-BEAM_SETS = ("pillars", "roof-rails", "floor-rails", "cross-members", "window-frames",
-             "door-frames", "stiffeners")
+BEAM_SETS = ("pillars", "roof-rails", "floor-rails", "front-cross-member", "rear-cross-member",
+             "floor-cross-members", "roof-bows", "window-frames", "door-frames", "stiffeners")
 
 
 def _shells(p: CabParameters, g: Sequence[np.ndarray]) -> list[tuple[str, str, np.ndarray]]:
@@ -326,10 +326,15 @@ def _beam_lines(p: CabParameters, g: Sequence[np.ndarray]) -> dict[str, list[np.
         "floor-rails": [line_segments(0, (fy, z), 0.0, w, g) for z in (fz, rz)]
         + [line_segments(2, (x, fy), rz, fz, g) for x in (0.0, w, *p.floor_rail_x)],
     }
-    cross = ([line_segments(0, (fy, z), 0.0, w, g) for z in p.floor_cross_z]
-             + [line_segments(0, (ry, z), 0.0, w, g) for z in p.roof_bow_z]
-             + [line_segments(0, (p.windscreen.y[0], fz), 0.0, w, g),
-                line_segments(0, (p.rear_mount_y, rz), 0.0, w, g)])
+    cross = {
+        "floor-cross-members": [line_segments(0, (fy, z), 0.0, w, g) for z in p.floor_cross_z],
+        "roof-bows": [line_segments(0, (ry, z), 0.0, w, g) for z in p.roof_bow_z],
+    }
+    mount_members = {
+        # carries the top of the front brackets; the rear bracket's root
+        "front-cross-member": [line_segments(0, (p.windscreen.y[0], fz), 0.0, w, g)],
+        "rear-cross-member": [line_segments(0, (p.rear_mount_y, rz), 0.0, w, g)],
+    }
     windows = [opening_frame(p.windscreen, 2, fz, g), opening_frame(p.rear_window, 2, rz, g)]
     doors = [opening_frame(p.door, 0, x, g) for x in (0.0, w)]
     stiffeners = ([line_segments(2, (x, ry), rz, fz, g) for x in p.roof_stiffener_x]
@@ -339,7 +344,8 @@ def _beam_lines(p: CabParameters, g: Sequence[np.ndarray]) -> dict[str, list[np.
                      for x in p.rear_stiffener_x]
                   + [line_segments(2, (x, y), rz, p.door.z[0], g)
                      for x in (0.0, w) for y in p.side_stiffener_y])
-    return {"pillars": pillars, **rails, "cross-members": cross, "window-frames": windows,
+    return {"pillars": pillars, **rails, **mount_members, **cross,
+            "window-frames": windows,
             "door-frames": doors, "stiffeners": stiffeners}
 
 

@@ -41,16 +41,16 @@ REAR_DAMPING = (31.32, 76.8, 31.32)
 STEEL = {"youngs_modulus": 210e9, "poisson_ratio": 0.3, "density": 7850.0}
 
 #: The box [m]: floor and roof heights (1.45 m apart), front and rear wall positions
-#: (the front brackets reach 0.162 m ahead of the front wall, the rear bracket 0.06 m
+#: (the front brackets reach 0.234 m ahead of the front wall, the rear bracket 0.06 m
 #: behind the rear wall).  Floor height and front-wall position are tuned to the centroid.
-FLOOR_Y = -0.007
-ROOF_Y = 1.443
-FRONT_Z = -0.031
+FLOOR_Y = -0.015
+ROOF_Y = 1.435
+FRONT_Z = -0.103
 REAR_Z = -1.344
 
 #: Shell thickness per set [m].
 THICKNESS = {
-    "floor": 0.00284,
+    "floor": 0.0022,
     "roof": 0.0015,
     "front-wall": 0.0015,
     "rear-wall": 0.0025,
@@ -65,7 +65,10 @@ SECTIONS = {
     "pillars": BoxSection(0.05, 0.003),
     "roof-rails": BoxSection(0.05, 0.0025),
     "floor-rails": BoxSection(0.05, 0.003),
-    "cross-members": BoxSection(0.04, 0.002),
+    "front-cross-member": BoxSection(0.06, 0.003),
+    "rear-cross-member": BoxSection(0.06, 0.003),
+    "floor-cross-members": BoxSection(0.06, 0.003),
+    "roof-bows": BoxSection(0.04, 0.002),
     "window-frames": BoxSection(0.04, 0.002),
     "door-frames": BoxSection(0.04, 0.002),
     "stiffeners": BoxSection(0.03, 0.0015),
@@ -75,13 +78,16 @@ ORIENTATION = {
     "pillars": (0.0, 0.0, 1.0),
     "roof-rails": (0.0, 1.0, 0.0),
     "floor-rails": (0.0, 1.0, 0.0),
-    "cross-members": (0.0, 1.0, 0.0),
+    "front-cross-member": (0.0, 1.0, 0.0),
+    "rear-cross-member": (0.0, 1.0, 0.0),
+    "floor-cross-members": (0.0, 1.0, 0.0),
+    "roof-bows": (0.0, 1.0, 0.0),
     "window-frames": (0.0, 0.0, 1.0),
     "door-frames": (1.0, 0.0, 0.0),
     "stiffeners": (1.0, 0.0, 0.0),
 }
-#: Seat (40 kg) plus operator (80 kg), each shared by four floor nodes [kg].
-SEAT_MASSES = {"driver-seat": 120.0, "passenger-seat": 120.0}
+#: Seat (25 kg) plus operator (75 kg), each shared by four floor nodes [kg].
+SEAT_MASSES = {"driver-seat": 100.0, "passenger-seat": 100.0}
 
 
 def _offset(offset: Sequence[float], sign: float = 1.0) -> tuple[float, float, float]:
@@ -108,8 +114,8 @@ def br400_parameters(element_size: float = 0.1) -> CabParameters:
         rear_mount_x=(xc - FOUR_POINT_G, xc, xc + FOUR_POINT_G),
         seats={"driver-seat": (xc + 0.45, -1.0), "passenger-seat": (xc - 0.45, -1.0)},
         seat_footprint=(0.4, 0.4),
-        floor_rail_x=(xc - FRONT_OFFSET[0], xc + FRONT_OFFSET[0]),
-        floor_cross_z=(-0.45,),
+        floor_rail_x=(xc - 0.65, xc - 0.25, xc + 0.25, xc + 0.65),
+        floor_cross_z=(-0.45, -0.80, -1.20),
         roof_bow_z=(-0.45, -0.80, -1.10),
         roof_stiffener_x=(xc,),
         front_stiffener_x=(xc,),
@@ -171,7 +177,7 @@ def br400_model_text(layout: str = "3point", mesh_file: str = "cab.msh") -> str:
     beams = [{"set": name, "material": "steel",
               "section": {"shape": "box", "width": s.width, "height": s.width, "wall": s.wall},
               "orientation": list(ORIENTATION[name])} for name, s in SECTIONS.items()]
-    masses = [{"#": "seat 40 kg + operator 80 kg, shared equally by the set's four floor nodes",
+    masses = [{"#": "seat 25 kg + operator 75 kg, shared equally by the set's four floor nodes",
                "set": name, "mass": m} for name, m in SEAT_MASSES.items()]
     sections = [
         ("axes", {"lateral": "x", "vertical": "y", "longitudinal": "z"}),
