@@ -207,7 +207,7 @@ def _zero_mode_mechanism(model: FEModel, system: FESystem, zero_shapes: np.ndarr
         nodes = np.argsort(share)[::-1][:10]
     sets = _sets_of(model, nodes)
     found = zero_shapes.shape[1]
-    state = "free" if not expected == 0 else "supported or mounted"
+    state = "free" if expected else "supported or mounted"
     message = (f"{model.mesh.source}: the {state} model has {found} zero-frequency modes, "
                f"expected {expected}: a mechanism or a missing restraint; nodes most "
                f"involved: {_list(nodes)}; sets {', '.join(map(repr, sets)) or 'none'}")

@@ -147,6 +147,8 @@ def read_mesh(path: str | Path) -> Mesh:
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"{path}: mesh file not found")
+    if path.suffix.lower() == ".inp":
+        _check_abaqus_sets(path)
     chatter = io.StringIO()
     try:
         with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
@@ -156,6 +158,28 @@ def read_mesh(path: str | Path) -> Mesh:
         detail = " ".join(detail.replace("Error:", "").split())[:300] or type(exc).__name__
         raise ModelError(f"{path}: cannot read the mesh file ({detail})") from None
     return _from_meshio(raw, str(path))
+
+
+def _check_abaqus_sets(path: Path) -> None:
+    """Reject a set defined twice: meshio would silently keep only its last definition."""
+    seen: dict[str, int] = {}
+    with path.open(errors="replace") as fh:
+        for number, line in enumerate(fh, 1):
+            head = line.strip().upper()
+            if not (head.startswith("*ELSET") or head.startswith("*NSET")):
+                continue
+            options = {}
+            for item in line.split(",")[1:]:
+                key, _, value = item.partition("=")
+                options[key.strip().upper()] = value.strip()
+            name = options.get("ELSET") or options.get("NSET")
+            if name is None:
+                continue
+            key = f"{head.split(',')[0]} {name}"
+            if key in seen:
+                raise ModelError(f"{path}: line {number}: {key.lstrip('*')} is defined again "
+                                 f"(first on line {seen[key]}); merge the definitions into one")
+            seen[key] = number
 
 
 def _from_meshio(raw, source: str) -> Mesh:

@@ -182,3 +182,63 @@ def test_principal_axes_are_right_handed():
     assert np.linalg.det(axes) == pytest.approx(1.0)
     np.testing.assert_allclose(axes @ I @ axes.T, np.diag(moments), atol=1e-14)
     assert np.all(np.diff(moments) > 0)
+
+
+def _mixed_plate(tmp_path, option):
+    """A 1.2 x 0.8 plate, half quads, half triangles (each quad split on a diagonal)."""
+    from fe_builders import plate_grid
+
+    pts, quads = plate_grid(1.2, 0.8, 6, 4)
+    split, keep = quads[::2], quads[1::2]
+    trias = np.vstack([split[:, [0, 1, 2]], split[:, [0, 2, 3]]])
+    write_inp(tmp_path / "mix.inp", pts, [("quad", keep), ("triangle", trias)],
+              {"quads": [np.arange(len(keep)), np.empty(0, int)],
+               "trias": [np.empty(0, int), np.arange(len(trias))]})
+    return write_toml(tmp_path / "mix.toml", f"""
+[mesh]
+file = "mix.inp"
+[materials.alu]
+youngs_modulus = 70e9
+poisson_ratio = 0.33
+density = 2700.0
+[[shells]]
+set = "quads"
+material = "alu"
+thickness = 0.004
+mass_matrix = "{option}"
+[[shells]]
+set = "trias"
+material = "alu"
+thickness = 0.004
+mass_matrix = "{option}"
+""")
+
+
+@pytest.mark.parametrize("option", ["consistent", "lumped"])
+def test_mixed_quad_triangle_plate(tmp_path, option):
+    model = load_fe_model(_mixed_plate(tmp_path, option))
+    system = build_system(model)
+    props = mass_properties(system.M, system.coords)
+    a, b, t, rho = 1.2, 0.8, 0.004, 2700.0
+    m = rho * t * a * b
+    # mass and first moments: exact for both (row sums of N_a reproduce int x dA)
+    assert props.mass_kg == pytest.approx(m, rel=1e-14)
+    np.testing.assert_allclose(props.centroid_m, [a / 2, b / 2, 0.0], atol=1e-15)
+    thin = m / 12 * np.diag([b**2, a**2, a**2 + b**2]) + rho * t**3 / 12 * a * b * np.eye(3)
+    if option == "consistent":
+        # linear/bilinear interpolation integrates x^2, xy, y^2 exactly: rounding only
+        np.testing.assert_allclose(props.inertia_kgm2, thin, rtol=0, atol=1e-13 * thin.max())
+    else:
+        # Row-sum lumping puts the masses on the nodes: quads A/4 per node, triangles A/3.
+        # On the uniform grid (steps hx = a/6, hy = b/4) the nodal sums are the trapezoidal
+        # rule, whose error for x^2 is exactly h^2 / 6 per unit length:
+        # I_xx = m (b^2/12 + hy^2/6), I_yy = m (a^2/12 + hx^2/6).  Each split quad moves
+        # A/12 from corners 1, 3 to corners 0, 2, which leaves sum x^2 and sum y^2 alone and
+        # adds rho t A hx hy / 12 to int x y dm: I_xy = -12 rho t (hx hy)^2 / 12 (12 splits).
+        hx, hy = a / 6, b / 4
+        rot = rho * t**3 / 12 * a * b
+        expected = np.diag([m * (b**2 / 12 + hy**2 / 6) + rot, m * (a**2 / 12 + hx**2 / 6) + rot,
+                            m * ((a**2 + b**2) / 12 + (hx**2 + hy**2) / 6) + rot])
+        expected[0, 1] = expected[1, 0] = -rho * t * (hx * hy) ** 2
+        np.testing.assert_allclose(props.inertia_kgm2, expected, rtol=0,
+                                   atol=1e-13 * expected.max())

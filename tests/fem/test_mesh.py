@@ -113,3 +113,13 @@ def test_bad_files_raise_model_error_naming_the_file(tmp_path, name, text, expec
 def test_missing_file():
     with pytest.raises(ModelError, match="mesh file not found"):
         read_mesh("no/such/mesh.msh")
+
+
+def test_abaqus_set_defined_twice_is_rejected(tmp_path):
+    """meshio keeps only the last of two *ELSET blocks of one name: refuse, don't lose cells."""
+    pts, quads = plate_grid(1.0, 1.0, 2, 1)
+    trias = np.array([[0, 1, 4]])
+    path = write_inp(tmp_path / "twice.inp", pts, [("quad", quads), ("triangle", trias)],
+                     {"plate": [np.arange(2), np.arange(1)]})
+    with pytest.raises(ModelError, match=r"twice\.inp: line \d+: ELSET plate is defined again"):
+        read_mesh(path)
