@@ -142,3 +142,38 @@ rotational_stiffness = {kr.tolist()}
     np.testing.assert_allclose(res.frequencies_hz, expected, rtol=1e-10)  # 6 x 6 dense solve
     # each mode is one direction: effective mass 100 % of that direction
     np.testing.assert_allclose(np.sort(res.effective_mass_pct.max(axis=1)), 100.0, rtol=1e-9)
+
+
+def test_free_mechanism_inside_one_part_reported(tmp_path):
+    """Two rigid bodies joined by a translational spring only: the relative rotation about
+    the joint is a mechanism (3 zero modes beyond the 6 rigid ones) in a connected model."""
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
+    write_inp(tmp_path / "two.inp", pts, [("line", np.array([[0, 1], [2, 3]]))],
+              {"a": [np.array([0])], "b": [np.array([1])]})
+    path = write_toml(tmp_path / "two.toml", """
+[mesh]
+file = "two.inp"
+[[rigid_links]]
+set = "a"
+[[rigid_links]]
+set = "b"
+[[point_masses]]
+position = [0.0, 0.0, 0.0]
+mass = 3.0
+inertia = [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]
+[[point_masses]]
+position = [2.0, 0.0, 0.0]
+mass = 5.0
+inertia = [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]
+[[springs]]
+position = [1.0, 0.0, 0.0]
+sets = ["a", "b"]
+stiffness = [1e4, 1e4, 1e4]
+""")
+    model = load_fe_model(path)
+    with pytest.raises(ModelError, match="free model has 9 zero-frequency modes, expected 6"):
+        modal_analysis(model, 12)
+    res = modal_analysis(model, 12, strict=False)
+    assert res.zero_modes == 9 and res.mechanism.extra_modes == 3
+    # both bodies turn relative to each other: both mass nodes are named
+    assert {0, 3} <= set(res.mechanism.nodes.tolist())
