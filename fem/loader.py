@@ -93,6 +93,7 @@ def model_from_dict(
     modes = _parse_modes(root.table("modes", required=False))
     root.done()
     _check_claimed(mesh, claimed)
+    _check_mass_names(source, shells, beams, masses + surface)
     model = FEModel(mesh, materials, shells, beams, masses + surface, mounts,
                     links + extra_links, supports, points, axes, modes, tolerance, path, springs)
     _check_connected(model)
@@ -259,6 +260,16 @@ def _parse_modes(t: Table | None) -> ModeSettings:
     tol = t.number("zero_tolerance_hz", default.zero_tolerance_hz, positive=True)
     t.done()
     return ModeSettings(count, tol)
+
+
+def _check_mass_names(source: str, shells, beams, masses) -> None:
+    """Point and surface mass names label the mass breakdown: unique, and no set's name."""
+    taken = {p.set: "a shell or beam set" for p in (*shells, *beams)}
+    for pm in masses:
+        if pm.name in taken:
+            raise ModelError(f"{source}: mass name {pm.name!r} is already used by "
+                             f"{taken[pm.name]}; expected unique names")
+        taken[pm.name] = "another point or surface mass"
 
 
 def _check_claimed(mesh: Mesh, claimed: np.ndarray) -> None:

@@ -122,6 +122,8 @@ CASES = [
     ("modes count", _sub('count = 8', 'count = 0'), r"modes\.count: expected an integer >= 1"),
     ("mass matrix option", _sub('thickness = 0.002', 'thickness = 0.002\nmass_matrix = "diag"'),
      r"shells\[0\]\.mass_matrix: expected one of consistent, lumped"),
+    ("duplicate mass name", _sub('mass = 80.0', 'mass = 80.0\nname = "panel"'),
+     r"mass name 'panel' is already used by a shell or beam set"),
     ("no mesh table", BASE.replace('[mesh]\nfile = "m.inp"\n', ''),
      r"mesh: required key is missing"),
 ]
