@@ -1,0 +1,224 @@
+"""The parametric cab generator and the committed BR-400 mesh and model files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from cabdyn.errors import ModelError
+from meshes.cab import SHELL_SETS, BoxSection, CabMesh, CellSet, grid_lines
+from meshes.estimate import estimate_mass_properties
+from meshes.generate_br400 import (
+    SEAT_MASSES,
+    SECTIONS,
+    THICKNESS,
+    br400_estimate,
+    br400_mesh,
+    br400_parameters,
+    write_br400,
+)
+
+BR400 = Path(__file__).resolve().parents[2] / "meshes" / "br400"
+FILES = ("cab.msh", "cab.toml", "cab_4point.toml")
+
+# Thesis Table 3.3: mass and centroid of the FE cab model.
+THESIS_MASS = 623.18
+THESIS_CENTROID = np.array([1.10, 0.377, -0.831])
+# Mount positions relative to the centroid recovered by fitting the lumped model to
+# thesis Table 4.1 (not printed in the thesis): front (+/-h, f-e, a), rear (0, d-e, -b).
+FRONT = np.array([0.465, -0.238, 0.962])
+REAR = np.array([0.0, 0.304, -0.573])
+# Thesis Table 6.4, first four-point variant: rear mounts at +/- g = 0.15 m.
+G = np.array([0.15, 0.0, 0.0])
+MIRROR = np.array([-1.0, 1.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def mesh() -> CabMesh:
+    return br400_mesh()
+
+
+@pytest.fixture(scope="module")
+def fe_model():
+    from fem.loader import load_fe_model
+
+    return load_fe_model(BR400 / "cab.toml")
+
+
+@pytest.fixture(scope="module")
+def fe_mass(fe_model):
+    from fem.massprops import mass_properties
+    from fem.system import build_system
+
+    system = build_system(fe_model)
+    return mass_properties(system.M, system.coords)
+
+
+# -- determinism and files ---------------------------------------------------------
+def test_regenerated_files_equal_committed(tmp_path, mesh):
+    write_br400(mesh, tmp_path)
+    for name in FILES:
+        assert (tmp_path / name).read_bytes() == (BR400 / name).read_bytes(), name
+
+
+def test_mesh_reads_back_with_named_sets(mesh):
+    raw = meshio.read(BR400 / "cab.msh")
+    np.testing.assert_array_equal(raw.points, mesh.points)
+    assert set(raw.field_data) == {s.name for s in mesh.sets}
+    blocks = {b.type: (b.data, tags) for b, tags in zip(raw.cells, raw.cell_data["gmsh:physical"])}
+    dims = {"quad": 2, "triangle": 2, "line": 1, "vertex": 0}
+    for s in mesh.sets:
+        tag, dim = raw.field_data[s.name]
+        assert dim == dims[s.kind]
+        data, tags = blocks[s.kind]
+        np.testing.assert_array_equal(data[tags == tag], s.cells)
+    for name in ("front-bracket-left", "front-bracket-right", "driver-seat", "passenger-seat"):
+        assert name in raw.field_data
+
+
+def test_model_sets_come_from_the_mesh(fe_model, mesh):
+    # the engine's loader finds every set and claims every cell (it raises otherwise)
+    for s in mesh.sets:
+        assert s.name in fe_model.mesh.set_names
+
+
+# -- mesh quality ------------------------------------------------------------------
+def test_no_duplicate_or_loose_nodes(mesh):
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(mesh.points).query_pairs(1e-3)
+    assert not pairs  # no two nodes within 1 mm
+    used = np.zeros(len(mesh.points), dtype=bool)
+    for s in mesh.sets:
+        if s.kind != "vertex":
+            used[s.cells.ravel()] = True
+    assert used.all()
+
+
+def test_quads_are_flat_rectangles_no_larger_than_the_element_size(mesh):
+    size = br400_parameters().element_size
+    quads = np.concatenate([mesh.points[s.cells] for s in mesh.sets if s.kind == "quad"])
+    a, b = quads[:, 1] - quads[:, 0], quads[:, 3] - quads[:, 0]
+    # a rectangle: opposite corners close the parallelogram, the edges are orthogonal
+    np.testing.assert_allclose(quads[:, 2], quads[:, 0] + a + b, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", a, b), 0.0, atol=1e-12)
+    edges = np.concatenate([np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)])
+    assert edges.max() <= size + 1e-9
+    assert edges.min() >= 0.03  # the generator's minimum breakpoint spacing
+
+
+def test_front_brackets_are_fans_of_triangles_to_the_bushing(mesh):
+    params = br400_parameters()
+    for name, bushing in zip(("front-bracket-left", "front-bracket-right"),
+                             params.front_bushings):
+        tri = mesh.points[mesh.set(name).cells]
+        np.testing.assert_allclose(tri[:, 2], np.broadcast_to(bushing, (len(tri), 3)))
+        # base on the front wall, in the plane x = bushing x
+        np.testing.assert_allclose(tri[:, :2, 2], params.front_z)
+        np.testing.assert_allclose(tri[:, :, 0], bushing[0])
+
+
+def test_seat_sets_are_four_floor_nodes_on_floor_members(mesh):
+    params = br400_parameters()
+    beam_nodes = np.unique(np.concatenate(
+        [mesh.set(n).cells.ravel() for n in ("floor-rails", "floor-cross-members")]))
+    for name in ("driver-seat", "passenger-seat"):
+        nodes = mesh.set(name).cells.ravel()
+        assert len(nodes) == 4
+        np.testing.assert_allclose(mesh.points[nodes, 1], params.floor_y)
+        assert np.isin(nodes, beam_nodes).all()
+
+
+def test_close_breakpoints_are_rejected():
+    with pytest.raises(ModelError, match="closer than"):
+        grid_lines([0.0, 0.5, 0.51, 1.0], 0.1, 0.03)
+
+
+def test_grid_lines_pass_through_breakpoints_with_bounded_spacing():
+    lines = grid_lines([0.0, 0.35, 1.0], 0.1, 0.03)
+    assert {0.0, 0.35, 1.0} <= set(np.round(lines, 12))
+    assert np.diff(lines).max() <= 0.1 + 1e-12
+    assert len(lines) == 1 + 4 + 7  # ceil(0.35/0.1) + ceil(0.65/0.1) intervals
+
+
+# -- the analytic estimate ---------------------------------------------------------
+def test_estimate_of_a_plate_and_a_bar_matches_closed_form():
+    # 2 x 1 m plate of thickness t in the plane z = 0, centre (1, 0.5, 0):
+    # Ixx = m (b^2 + t^2) / 12, Iyy = m (a^2 + t^2) / 12, Izz = m (a^2 + b^2) / 12
+    # plus a 3 m bar along x at y = z = 0 (a square tube): Iyy = Izz = m L^2/12 + rho L I,
+    # Ixx = 2 rho L I.
+    t, rho = 0.01, 7850.0
+    tube = BoxSection(0.05, 0.004)
+    points = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [3, 0, 0]], dtype=float)
+    mesh = CabMesh(points, (CellSet("plate", "quad", np.array([[0, 1, 2, 3]])),
+                            CellSet("bar", "line", np.array([[0, 4]]))))
+    plate = estimate_mass_properties(CabMesh(points, mesh.sets[:1]), {"plate": t}, {}, {}, rho)
+    m = rho * 2.0 * t
+    np.testing.assert_allclose(plate.mass, m, rtol=1e-14)
+    np.testing.assert_allclose(plate.centroid, [1.0, 0.5, 0.0], atol=1e-14)
+    expected = m / 12.0 * np.diag([1 + t**2, 4 + t**2, 5.0])
+    np.testing.assert_allclose(plate.inertia, expected, rtol=1e-13, atol=1e-13)
+    bar = estimate_mass_properties(CabMesh(points, mesh.sets[1:]), {}, {"bar": tube}, {}, rho)
+    mb, i_sec = rho * tube.area * 3.0, rho * 3.0 * tube.second_moment
+    np.testing.assert_allclose(np.diag(bar.inertia),
+                               [2 * i_sec, mb * 9 / 12 + i_sec, mb * 9 / 12 + i_sec], rtol=1e-12)
+    both = estimate_mass_properties(mesh, {"plate": t}, {"bar": tube}, {}, rho)
+    np.testing.assert_allclose(both.mass, m + mb, rtol=1e-14)
+    np.testing.assert_allclose(both.centroid, (m * plate.centroid + mb * bar.centroid) / (m + mb))
+
+
+def test_estimate_equals_the_fe_engine(mesh, fe_mass):
+    est = br400_estimate(mesh)
+    # the same sum of element masses: equal to rounding
+    np.testing.assert_allclose(fe_mass.mass_kg, est.mass, rtol=1e-12)
+    np.testing.assert_allclose(fe_mass.centroid_m, est.centroid, atol=1e-12)
+    # the shell mass matrix also carries a small rotary inertia for the drilling
+    # rotation (about the shell normal), which a zero-thickness plate lacks: about
+    # 2e-3 kg m^2 here, 6e-6 of the smallest principal moment.
+    np.testing.assert_allclose(fe_mass.inertia_kgm2, est.inertia, atol=1e-5 * 310.0)
+
+
+def test_by_set_masses_follow_thickness_sections_and_seats(mesh):
+    est = br400_estimate(mesh)
+    assert set(est.by_set) == set(THICKNESS) | set(SECTIONS) | set(SEAT_MASSES)
+    for name, m in SEAT_MASSES.items():
+        assert est.by_set[name] == pytest.approx(m, rel=1e-14)
+    assert set(SHELL_SETS) == set(THICKNESS)
+
+
+# -- the targets from the thesis ---------------------------------------------------
+def test_mass_close_to_the_thesis(fe_mass):
+    # the floor gauge is the tuning variable, rounded to 0.1 mm: half a step moves
+    # the mass by 0.05 mm x 2.8 m^2 x 7850 kg/m^3 = 1.1 kg (0.18 %)
+    assert fe_mass.mass_kg == pytest.approx(THESIS_MASS, rel=2e-3)
+
+
+def test_centroid_close_to_the_thesis(fe_mass):
+    # floor height and front-wall position are tuned in 1 mm steps; 5 mm is well
+    # inside the thesis's own FE-to-manufacturer difference (23 mm in y, Table 3.3)
+    assert np.linalg.norm(fe_mass.centroid_m - THESIS_CENTROID) < 5e-3
+
+
+@pytest.mark.parametrize(("file", "expected"), [
+    ("cab.toml", {"front-left": FRONT, "front-right": FRONT * MIRROR, "rear": REAR}),
+    ("cab_4point.toml", {"front-left": FRONT, "front-right": FRONT * MIRROR,
+                         "rear-left": REAR + G, "rear-right": REAR - G}),
+])
+def test_mounts_at_the_fitted_positions_on_bracket_nodes(file, expected, fe_mass):
+    from fem.loader import load_fe_model
+
+    model = load_fe_model(BR400 / file)
+    points = model.mesh.points
+    assert {m.mount.name for m in model.mounts} == set(expected)
+    brackets = {"front-left": "front-bracket-left", "front-right": "front-bracket-right"}
+    for m in model.mounts:
+        # exactly on a node, and that node is the bracket's bushing or rear-plate node
+        np.testing.assert_allclose(points[m.node], m.mount.position, atol=1e-12)
+        owner = brackets.get(m.mount.name, "rear-bracket")
+        assert m.node in model.mesh.set_nodes(owner)
+        # relative to the FE centroid, within the centroid tolerance above
+        offset = points[m.node] - fe_mass.centroid_m
+        np.testing.assert_allclose(offset, expected[m.mount.name], atol=5e-3)
