@@ -3,7 +3,7 @@
 The natural frequency of the mode in which a motion (bounce, roll, ...) has the
 largest kinetic-energy share is where a lightly damped cab shows that motion's
 main spectral peak: the BR-400 mounts leave every mode with a damping ratio of
-0.06-0.2 %, half-power bandwidths of 0.01-0.1 Hz, far narrower than the
+0.06-0.2 %, half-power bandwidths of 0.007-0.1 Hz, far narrower than the
 thesis's 0.25 Hz analysis bins.  This example lists those frequencies for the
 layouts of the thesis's chapter VI.  Run ``python -m examples.br400_modes``.
 """

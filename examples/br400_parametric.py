@@ -16,7 +16,7 @@ acceleration PSD on the vertical inputs y01, y02, y03 and the lateral input x03
 Each study is one batched :func:`lumped.sweep.run_sweep` evaluated twice: on the
 thesis's grid (0.25-28 Hz, 0.25 Hz bins), whose main spectral peaks (MSP) are
 comparable with the thesis, and on a grid 100 times finer that resolves the
-resonances (half-power bandwidths 0.01-0.1 Hz), whose RMS values are the
+resonances (half-power bandwidths 0.007-0.1 Hz), whose RMS values are the
 converged integrals.  Run ``python -m examples.br400_parametric`` to print the
 tables.
 """

@@ -170,16 +170,20 @@ def test_four_point_with_zero_rear_spacing_is_the_three_point(model) -> None:
 
 
 def test_four_point_layout_modes_against_thesis_table_6_4(studies) -> None:
-    # Thesis Table 6.4 MSP of the layouts g=0.15 h=0.465 K2 and g=h=0.865 0.625K2 (each
-    # rear mount K2 or 0.625 K2), against the nearest bins of this model's modes: within
-    # one bin. That each mount carries K2 (not K2/2) shows in the lateral mode:
-    # 2.54 sqrt(2) = 3.6 Hz with twice the rear shear stiffness (thesis 3.5 Hz).
-    thesis = {1: [11.5, 15.5, 26.75, 8.5, 9.5, 3.5], 3: [9.5, 15.0, 26.5, 17.25, 17.0, 3.0]}
+    # Thesis Table 6.4 MSP of the three four-point layouts (each rear mount K2 or
+    # 0.625 K2), against the nearest bins of this model's modes: within one bin. That each
+    # mount carries K2 (not K2/2) shows in the lateral mode: 2.54 sqrt(2) = 3.6 Hz with
+    # twice the rear shear stiffness (thesis 3.5 Hz).
+    # At g = h = 0.865 m the yaw mode (and with K2 the roll mode) lie 0.4-0.7 Hz above the
+    # thesis's MSP (documented; the thesis's App. I K(psi, psi) lacks g^2 (k_z3 + k_z4)).
+    thesis = {1: [11.5, 15.5, 26.75, 8.5, 9.5, 3.5], 2: [11.5, 15.75, 26.75, 18.0, 17.0, 3.5],
+              3: [9.5, 15.0, 26.5, 17.25, 17.0, 3.0]}
+    known = {1: [], 2: [("roll", 18.5, 18.0), ("yaw", 17.75, 17.0)], 3: [("yaw", 17.5, 17.0)]}
     for col, values in thesis.items():
         motion = studies.four_point.motion_hz[col]
         got = [nearest_bin(motion[DOF[name]]) for name in ROWS]
         bad = [(n, g, v) for n, g, v in zip(ROWS, got, values) if abs(g - v) > BIN + 1e-9]
-        assert bad == ([("yaw", 17.5, 17.0)] if col == 3 else []), bad
+        assert bad == known[col], bad
 
 
 def test_seat_rotations_equal_the_centroid_rotations(studies) -> None:
