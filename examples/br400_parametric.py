@@ -17,8 +17,8 @@ Each study is one batched :func:`lumped.sweep.run_sweep` evaluated twice: on the
 thesis's grid (0.25-28 Hz, 0.25 Hz bins), whose main spectral peaks (MSP) are
 comparable with the thesis, and on a grid 100 times finer that resolves the
 resonances (half-power bandwidths 0.007-0.1 Hz), whose RMS values are the
-converged integrals.  Run ``python -m examples.br400_parametric`` to print the
-tables.
+converged integrals.  Run ``python -m examples.br400_parametric`` (or
+``python examples/br400_parametric.py``) to print the tables.
 """
 
 from __future__ import annotations
@@ -28,10 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from examples.br400_modes import motion_frequencies
 from lumped.loader import builtin_model_path, load_model
 from lumped.model import LumpedModel
-from lumped.modes import undamped_modes
+from lumped.modes import Modes, undamped_modes
 from lumped.sweep import Setting, SweepResult, apply_variant, run_sweep
 
 #: DOF indices in the row order of the thesis's tables: bounce, longitudinal,
@@ -78,7 +77,7 @@ class Study:
         ISO 2631-1 vibration total value on the fine grid.
     motion_hz : (n_var, 6) float [Hz]
         Per DOF, the natural frequency of the mode with the largest kinetic-energy
-        share of that DOF (:func:`examples.br400_modes.motion_frequencies`).
+        share of that DOF (:func:`motion_frequencies`).
     """
 
     title: str
@@ -106,6 +105,11 @@ class ParametricStudies:
     front_spacing: Study
     four_point: Study
     seat: Study
+
+
+def motion_frequencies(modes: Modes) -> np.ndarray:
+    """Per DOF, the natural frequency of the mode with its largest energy share: (6,) [Hz]."""
+    return modes.frequencies_hz[np.argmax(modes.energy_pct, axis=0)]
 
 
 def fine_model(model: LumpedModel, step: float = FINE_STEP_HZ) -> LumpedModel:

@@ -208,12 +208,12 @@ def comfort_table(result: RideComfort) -> str:
     at the highest speed."""
     top = len(result.speeds) - 1
     head = ["layout", *(f"{v:g} m/s" for v in result.speeds),
-            f"a_wx a_wy a_wz at {result.speeds[top]:g} m/s"]
+            f"a_w lateral / vertical / longitudinal at {result.speeds[top]:g} m/s"]
     lines = [f"ISO 2631-1 a_v at the driver seat, ISO 8608 class {result.terrain_class}", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for i, name in enumerate(result.layouts):
         w = result.weighted_rms[i, top, :3]
-        cells = [name, *(f"{a:.3g}" for a in result.a_v[i]), " ".join(f"{v:.3g}" for v in w)]
+        cells = [name, *(f"{a:.3g}" for a in result.a_v[i]), " / ".join(f"{v:.3g}" for v in w)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
