@@ -163,3 +163,65 @@ def test_overlapping_rigid_links_rejected(tmp_path):
     path = _rigid_floor_model(tmp_path, extra='\n[[rigid_links]]\nset = "corners"\n')
     with pytest.raises(ModelError, match="share node"):
         load_fe_model(path)
+
+
+def test_rigid_link_equals_null_space_of_the_constraint_equations(tmp_path):
+    """A flexible plate whose far edge is a rigid link: the modes from u = T u_r equal
+    those on the null space of the constraint equations u_s - S_sr u_r = 0, built
+    independently with scipy.linalg.null_space."""
+    import scipy.linalg as sla
+
+    from fem.dofs import node_dofs
+
+    pts, quads = plate_grid(0.8, 0.5, 4, 4)
+    edge = np.flatnonzero(np.isclose(pts[:, 0], 0.8))
+    clamp = np.flatnonzero(np.isclose(pts[:, 0], 0.0))
+    write_inp(tmp_path / "p.inp", pts, [("quad", quads)], {"plate": [np.arange(len(quads))]},
+              {"edge": edge, "clamp": clamp})
+    path = write_toml(tmp_path / "p.toml", """
+[mesh]
+file = "p.inp"
+[materials.steel]
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+density = 7850.0
+[[shells]]
+set = "plate"
+material = "steel"
+thickness = 0.003
+[[rigid_links]]
+set = "edge"
+[[point_masses]]
+position = [0.8, 0.25, 0.0]
+mass = 2.0
+inertia = [[0.01, 0, 0], [0, 0.02, 0], [0, 0, 0.03]]
+[[supports]]
+set = "clamp"
+""")
+    model = load_fe_model(path)
+    system = build_system(model)
+    link = model.rigid_links[0]
+    rows = []
+    for s in link.nodes:
+        S = offset_transform((model.coords[s] - model.coords[link.reference])[None])[0]
+        G = np.zeros((6, system.ndof))
+        G[:, node_dofs([s])[0]] = np.eye(6)
+        G[:, node_dofs([link.reference])[0]] = -S
+        rows.append(G)
+    free = ~system.fixed
+    N = sla.null_space(np.vstack(rows)[:, free])
+    K = N.T @ system.K.toarray()[np.ix_(free, free)] @ N
+    M = N.T @ system.M.toarray()[np.ix_(free, free)] @ N
+    expected = np.sqrt(sla.eigh(K, M, eigvals_only=True)[:8]) / (2 * np.pi)
+    res = modal_analysis(model, 8)
+    assert res.ndof == N.shape[1]
+    # The same constrained problem in two bases.  Its conditioning (cond K ~ 1e8, shell
+    # rotary inertia ~1e-6 of the translational mass) limits any solver to ~1e-7 on the
+    # lowest frequency (dense eigh on T^T K T, the shift-invert solver and the null-space
+    # basis spread by 5e-7); a wrong constraint would shift them by per cent.
+    np.testing.assert_allclose(res.frequencies_hz, expected, rtol=2e-6)
+    # the slaves follow their reference rigidly in every mode
+    u = res.shapes.reshape(-1, 6, res.shapes.shape[1])
+    S = offset_transform(model.coords[link.nodes] - model.coords[link.reference])
+    np.testing.assert_allclose(u[link.nodes], np.einsum("sij,jm->sim", S, u[link.reference]),
+                               atol=1e-12 * np.abs(u).max())
