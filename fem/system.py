@@ -8,6 +8,8 @@ set.  Rigid links and supports become a :class:`fem.constraints.Reduction`.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +72,30 @@ class FESystem:
         return r.reduce(self.K), r.reduce(self.M), r.fixed
 
 
+#: Assemblers kept for re-use (parametric studies rebuild the same mesh).
+_CACHE_SIZE = 16
+_assemblers: OrderedDict[tuple, Assembler] = OrderedDict()
+
+
+def assembler_for(conn: np.ndarray, ndof: int) -> Assembler:
+    """An :class:`Assembler` for connectivity ``conn``, built once and then re-used.
+
+    The index arrays of the sparse structure depend on the connectivity only, so a
+    study that rebuilds a model with new thicknesses, moduli or masses finds them
+    here (keyed by a digest of ``conn``; the last :data:`_CACHE_SIZE` are kept).
+    """
+    conn = np.ascontiguousarray(conn, dtype=np.int64)
+    key = (ndof, conn.shape, hashlib.blake2b(conn.tobytes(), digest_size=16).digest())
+    if key in _assemblers:
+        _assemblers.move_to_end(key)
+        return _assemblers[key]
+    asm = Assembler(element_dofs(conn), ndof)
+    _assemblers[key] = asm
+    if len(_assemblers) > _CACHE_SIZE:
+        _assemblers.popitem(last=False)
+    return asm
+
+
 def build_system(model: FEModel) -> FESystem:
     """Assemble ``K``, ``M``, ``C`` and the constraint reduction of ``model``."""
     coords = model.coords
@@ -79,11 +105,11 @@ def build_system(model: FEModel) -> FESystem:
     parts: dict[str, sp.csr_matrix] = {}
     for prop in model.shells:
         for conn, k_e, m_e in _shell_matrices(prop, coords):
-            asm = Assembler(element_dofs(conn), ndof)
+            asm = assembler_for(conn, ndof)
             K = K + asm.matrix(k_e)
             _add_part(parts, prop.set, asm.matrix(m_e))
     for prop in model.beams:
-        asm = Assembler(element_dofs(prop.lines), ndof)
+        asm = assembler_for(prop.lines, ndof)
         k_e, m_e = _beam_matrices(prop, coords)
         K = K + asm.matrix(k_e)
         _add_part(parts, prop.set, asm.matrix(m_e))

@@ -242,3 +242,15 @@ def test_mixed_quad_triangle_plate(tmp_path, option):
         expected[0, 1] = expected[1, 0] = -rho * t * (hx * hy) ** 2
         np.testing.assert_allclose(props.inertia_kgm2, expected, rtol=0,
                                    atol=1e-13 * expected.max())
+
+
+def test_rebuilding_reuses_the_assembly_structure(tmp_path):
+    from fem.system import assembler_for
+
+    path, _ = _write_box_model(tmp_path)
+    model = load_fe_model(path)
+    a, b = build_system(model), build_system(model)
+    conn = model.shells[0].quads
+    assert assembler_for(conn, a.ndof) is assembler_for(conn.copy(), a.ndof)
+    assert assembler_for(conn[::-1], a.ndof) is not assembler_for(conn, a.ndof)
+    assert (a.K != b.K).nnz == 0 and (a.M != b.M).nnz == 0
