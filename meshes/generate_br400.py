@@ -178,7 +178,8 @@ def br400_model_text(layout: str = "3point", mesh_file: str = "cab.msh") -> str:
               "section": {"shape": "box", "width": s.width, "height": s.width, "wall": s.wall},
               "orientation": list(ORIENTATION[name])} for name, s in SECTIONS.items()]
     masses = [{"#": "seat 25 kg + operator 75 kg, shared equally by the set's four floor nodes",
-               "set": name, "mass": m} for name, m in SEAT_MASSES.items()]
+               "name": f"{name.split('-')[0]}-mass", "set": name, "mass": m}
+              for name, m in SEAT_MASSES.items()]
     sections = [
         ("axes", {"lateral": "x", "vertical": "y", "longitudinal": "z"}),
         ("mesh", {"file": mesh_file}),
