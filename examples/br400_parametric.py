@@ -38,7 +38,8 @@ from lumped.sweep import Setting, SweepResult, apply_variant, run_sweep
 THESIS_ROWS: tuple[int, ...] = (1, 2, 3, 5, 4, 0)
 #: The fine grid's step [Hz]: 1/100 of the thesis's 0.25 Hz bin (its points include
 #: the thesis's bins); the trapezoidal error on a resonance of half-width gamma is
-#: ~exp(-2 pi gamma / step), < 1e-5 for the narrowest BR-400 peak (gamma ~ 5.4 mHz).
+#: ~exp(-2 pi gamma / step), 1.5e-4 of the mean square for the narrowest BR-400 peak
+#: (lateral, gamma = 3.5 mHz) and less for the others.
 FINE_STEP_HZ = 0.0025
 #: The driver-seat floor point of the built-in model (an assumption; see the model file).
 SEAT = "driver-seat"

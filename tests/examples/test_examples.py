@@ -11,9 +11,11 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from examples import br400_modes, br400_parametric, ride_comfort
 from lumped.assembly import assemble, base_matrices
+from lumped.frf import frequency_response
 from lumped.iso2631 import weighting_magnitude
 from lumped.kinematics import rigid_transform
 from lumped.loader import builtin_model_path, load_model
@@ -141,6 +143,44 @@ def test_damping_study_rms_decreases_as_one_over_root_damping(studies) -> None:
     # improvement" (Table 6.2) is what its grid shows, not what the model does.
     fall = 1 - coarse[-1] / coarse[0]
     assert np.all(fall[[DOF["roll"], DOF["lateral"]]] < 0.03)
+
+
+def white_noise_mean_square(model: LumpedModel) -> np.ndarray:
+    """Centroid acceleration mean squares for unit one-sided white PSDs on the model's
+    inputs, over 0 < f < inf, from the Lyapunov equation of a state-space realisation.
+
+    With M w'' + C w' + K w = K' u and M z'' + C z' + K z = C' u the body acceleration
+    per base acceleration u is y = w + z' (= Z^-1 (K' + s C') u). White noise of one-sided
+    PSD G0 has intensity W = G0 / 2: A P + P A^T + B W B^T = 0, E[y y^T] = C_o P C_o^T.
+    """
+    s = assemble(model)
+    Kp, Cp, _ = base_matrices(model, model.excitation.base_inputs)
+    Mi, Z, I = np.linalg.inv(s.M), np.zeros((6, 6)), np.eye(6)
+    A0 = np.block([[Z, I], [-Mi @ s.K, -Mi @ s.C]])
+    A = scipy.linalg.block_diag(A0, A0)
+    m = Kp.shape[1]
+    B = np.vstack([np.zeros((6, m)), Mi @ Kp, np.zeros((6, m)), Mi @ Cp])
+    Co = np.hstack([I, Z, Z, I])
+    P = scipy.linalg.solve_continuous_lyapunov(A, -0.5 * B @ B.T)
+    return np.diag(Co @ P @ Co.T)
+
+
+def test_converged_rms_equals_the_state_space_mean_square(model, studies) -> None:
+    inputs = model.excitation.base_inputs
+
+    def band(f: np.ndarray) -> np.ndarray:
+        H = frequency_response(model, inputs, f).centroid
+        return np.trapezoid((np.abs(H) ** 2).sum(axis=-1), f, axis=0)
+
+    # The example integrates 0.25-28 Hz; add 0-0.25 Hz and 28 Hz-inf (|H|^2 ~ 1/f^2 at
+    # high frequency: the remainder beyond 1e5 Hz is |H(1e5)|^2 * 1e5), each smooth.
+    outside = band(np.linspace(1e-6, 0.25, 2001)) + band(np.geomspace(28.0, 1e5, 40001))
+    H_end = frequency_response(model, inputs, np.array([1e5])).centroid[0]
+    outside += (np.abs(H_end) ** 2).sum(axis=-1) * 1e5
+    total = studies.damping.fine_rms[0] ** 2 + outside
+    # Trapezoidal error on a resonance of half-width gamma with step h ~ exp(-2 pi gamma/h):
+    # 1.5e-4 for the lateral peak (gamma = 3.5 mHz, h = 2.5 mHz), less for the others.
+    assert np.allclose(total, white_noise_mean_square(model), rtol=2e-4)
 
 
 def test_front_spacing_leaves_the_symmetric_plane_alone(model, studies) -> None:
