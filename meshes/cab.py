@@ -8,11 +8,9 @@ two front brackets (triangular plates standing out of the front wall, each a
 fan of triangles whose apex is the bushing node), a rear mount bracket (a flat
 plate standing out of the rear wall) and node sets under the seats.
 
-Every panel is meshed on one set of global grid lines per axis, so panels that
-meet share their edge nodes exactly; coordinates are snapped to a
-:data:`SNAP` grid and merged, and nodes are numbered in lexicographic order of
-their coordinates, so the mesh is a deterministic function of the parameters.
-All quadrilaterals are rectangles (never warped).
+The mesh comes from the structured mesher of :mod:`meshes.structured`: shared
+global grid lines, nodes merged on a 1 um grid and numbered in lexicographic
+order, so the mesh is a deterministic function of the parameters.
 
 Axes as the thesis's FE model: x lateral (positive to the left), y vertical
 (up), z longitudinal (positive forward).  Lengths in m.
@@ -20,40 +18,29 @@ Axes as the thesis's FE model: x lateral (positive to the left), y vertical
 
 from __future__ import annotations
 
-import itertools
-import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from cabdyn.errors import ModelError
+from meshes.structured import (
+    SCALE,
+    SNAP,
+    CabMesh,
+    CellSet,
+    Span,
+    check_mesh,
+    fan_triangles,
+    grid_lines,
+    line_segments,
+    merge_cells,
+    opening_frame,
+    panel_quads,
+    unique_segments,
+)
 
-#: Coordinates are snapped to integer multiples of ``1 / SCALE`` m (1 um) before merging.
-SCALE = 1_000_000
-SNAP = 1.0 / SCALE
-
-_INF = (-math.inf, math.inf)
-
-
-@dataclass(frozen=True)
-class Span:
-    """An axis-aligned region given by its ranges along x, y and z [m]."""
-
-    x: tuple[float, float] = _INF
-    y: tuple[float, float] = _INF
-    z: tuple[float, float] = _INF
-
-    def ranges(self) -> tuple[tuple[float, float], ...]:
-        """The three ranges in axis order."""
-        return (self.x, self.y, self.z)
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Whether each point lies strictly inside: ``points (n, 3)`` -> ``(n,) bool``."""
-        inside = np.ones(len(points), dtype=bool)
-        for k, (lo, hi) in enumerate(self.ranges()):
-            inside &= (points[:, k] > lo) & (points[:, k] < hi)
-        return inside
+__all__ = ["BEAM_SETS", "SCALE", "SHELL_SETS", "SNAP", "BoxSection", "CabMesh",
+           "CabParameters", "CellSet", "Span", "build_cab_mesh", "cab_grid", "grid_lines"]
 
 
 @dataclass(frozen=True)
@@ -131,68 +118,7 @@ class CabParameters:
                          for sx, sz in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
 
-@dataclass(frozen=True, eq=False)
-class CellSet:
-    """One named set of cells of a single kind.
-
-    Parameters
-    ----------
-    name : str
-    kind : {"quad", "triangle", "line", "vertex"}
-    cells : (n, k) int
-        Node indices (``k`` = 4, 3, 2 or 1).
-    """
-
-    name: str
-    kind: str
-    cells: np.ndarray
-
-
-@dataclass(frozen=True, eq=False)
-class CabMesh:
-    """The merged cab mesh.
-
-    Parameters
-    ----------
-    points : (n_nodes, 3) float [m]
-    sets : tuple of CellSet
-        In a fixed order: shells, then beams, then node sets.
-    """
-
-    points: np.ndarray
-    sets: tuple[CellSet, ...]
-
-    def set(self, name: str) -> CellSet:
-        """The set called ``name``."""
-        for s in self.sets:
-            if s.name == name:
-                return s
-        raise KeyError(name)
-
-
 # -- grid lines -----------------------------------------------------------------
-def grid_lines(breakpoints: Iterable[float], size: float, min_spacing: float) -> np.ndarray:
-    """Sorted grid coordinates through every breakpoint, intervals at most ``size``.
-
-    Each interval between consecutive distinct breakpoints is split into
-    ``ceil(length / size)`` equal parts.
-
-    Raises
-    ------
-    ModelError
-        Two breakpoints closer than ``min_spacing`` (they would make slivers).
-    """
-    snapped = np.unique(np.round(np.asarray(list(breakpoints), dtype=float) * SCALE)) / SCALE
-    gaps = np.diff(snapped)
-    if np.any(gaps < min_spacing):
-        i = int(np.argmin(gaps))
-        raise ModelError(f"cab geometry: grid breakpoints {snapped[i]:.6g} and {snapped[i + 1]:.6g}"
-                         f" are closer than {min_spacing} m")
-    parts = [np.linspace(a, b, math.ceil(round((b - a) / size, 9)) + 1)[:-1]
-             for a, b in itertools.pairwise(snapped)]
-    return np.concatenate([*parts, snapped[-1:]])
-
-
 def _breakpoints(p: CabParameters) -> tuple[list[float], list[float], list[float]]:
     """Coordinates that must be grid lines, per axis."""
     x = [0.0, p.width, *p.windscreen.x, *p.rear_window.x, *p.rear_bracket.x, *p.rear_mount_x,
@@ -214,76 +140,6 @@ def _breakpoints(p: CabParameters) -> tuple[list[float], list[float], list[float
 def cab_grid(p: CabParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The global grid lines along x, y and z [m]."""
     return tuple(grid_lines(b, p.element_size, p.min_spacing) for b in _breakpoints(p))
-
-
-def _within(lines: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Grid coordinates inside ``[lo, hi]`` (with the snapping tolerance)."""
-    return lines[(lines >= lo - 0.5 * SNAP) & (lines <= hi + 0.5 * SNAP)]
-
-
-# -- cells in coordinates -------------------------------------------------------
-def panel_quads(axis: int, value: float, extent: Span, grid: Sequence[np.ndarray],
-                openings: Sequence[Span] = (), outward: int = 1) -> np.ndarray:
-    """Rectangular cells of a flat panel ``x[axis] = value``: ``(n, 4, 3)`` corners [m].
-
-    The in-plane axes are the next two in cyclic order, so the corner order
-    gives the normal ``+e_axis``; ``outward=-1`` reverses it.  Cells whose
-    centre lies in an opening are left out.
-    """
-    ua, va = (axis + 1) % 3, (axis + 2) % 3
-    u = _within(grid[ua], *extent.ranges()[ua])
-    v = _within(grid[va], *extent.ranges()[va])
-    iu, iv = np.meshgrid(np.arange(len(u) - 1), np.arange(len(v) - 1), indexing="ij")
-    iu, iv = iu.ravel(), iv.ravel()
-    corners = np.zeros((len(iu), 4, 3))
-    corners[:, :, axis] = value
-    for c, (du, dv) in enumerate(((0, 0), (1, 0), (1, 1), (0, 1))):
-        corners[:, c, ua] = u[iu + du]
-        corners[:, c, va] = v[iv + dv]
-    if outward < 0:
-        corners = corners[:, ::-1]
-    centres = corners.mean(axis=1)
-    keep = np.ones(len(corners), dtype=bool)
-    for opening in openings:
-        keep &= ~opening.contains(centres)
-    return corners[keep]
-
-
-def line_segments(axis: int, fixed: Sequence[float], lo: float, hi: float,
-                  grid: Sequence[np.ndarray]) -> np.ndarray:
-    """Two-node segments along ``axis`` between consecutive grid lines: ``(n, 2, 3)`` [m].
-
-    ``fixed`` gives the other two coordinates in increasing axis order.
-    """
-    s = _within(grid[axis], lo, hi)
-    seg = np.zeros((len(s) - 1, 2, 3))
-    others = [k for k in range(3) if k != axis]
-    for k, value in zip(others, fixed):
-        seg[:, :, k] = value
-    seg[:, 0, axis], seg[:, 1, axis] = s[:-1], s[1:]
-    return seg
-
-
-def fan_triangles(apex: Sequence[float], axis: int, fixed: Sequence[float], lo: float,
-                  hi: float, grid: Sequence[np.ndarray]) -> np.ndarray:
-    """Triangles from ``apex`` to each grid segment of a base line: ``(n, 3, 3)`` [m]."""
-    base = line_segments(axis, fixed, lo, hi, grid)
-    tips = np.broadcast_to(np.asarray(apex, dtype=float), (len(base), 1, 3))
-    return np.concatenate([base, tips], axis=1)
-
-
-def opening_frame(opening: Span, axis: int, value: float,
-                  grid: Sequence[np.ndarray]) -> np.ndarray:
-    """Segments around the edge of a rectangular opening in the panel ``x[axis] = value``."""
-    ua, va = sorted({0, 1, 2} - {axis})
-    (u0, u1), (v0, v1) = opening.ranges()[ua], opening.ranges()[va]
-    segs = []
-    for along, across, (lo, hi), positions in ((ua, va, (u0, u1), (v0, v1)),
-                                               (va, ua, (v0, v1), (u0, u1))):
-        for pos in positions:
-            fixed = {axis: value, across: pos}
-            segs.append(line_segments(along, [fixed[k] for k in sorted(fixed)], lo, hi, grid))
-    return np.concatenate(segs)
 
 
 # -- the cab --------------------------------------------------------------------
@@ -349,47 +205,9 @@ def _beam_lines(p: CabParameters, g: Sequence[np.ndarray]) -> dict[str, list[np.
             "door-frames": doors, "stiffeners": stiffeners}
 
 
-def _unique_segments(lines: dict[str, list[np.ndarray]]) -> list[tuple[str, str, np.ndarray]]:
-    """One owner per segment: the first set in :data:`BEAM_SETS` order that claims it."""
-    seen: set[tuple[int, ...]] = set()
-    out = []
-    for name in BEAM_SETS:
-        if not lines[name]:
-            continue
-        segs = np.concatenate(lines[name])
-        keys = np.round(segs * SCALE).astype(np.int64)
-        keep = []
-        for k, key in enumerate(keys):
-            ends = sorted((tuple(key[0]), tuple(key[1])))
-            ident = (*ends[0], *ends[1])
-            if ident not in seen:
-                seen.add(ident)
-                keep.append(k)
-        out.append((name, "line", segs[keep]))
-    return out
-
-
 def _seat_sets(p: CabParameters) -> list[tuple[str, str, np.ndarray]]:
     """The four floor nodes under each seat, as vertex cells."""
     return [(name, "vertex", p.seat_nodes(name)[:, None, :]) for name in p.seats]
-
-
-def merge_cells(groups: Sequence[tuple[str, str, np.ndarray]]) -> CabMesh:
-    """Merge coincident corners of cells given in coordinates into one node list.
-
-    Coordinates are snapped to :data:`SNAP`; the nodes are numbered in
-    lexicographic order of (x, y, z).
-    """
-    flat = np.concatenate([c.reshape(-1, 3) for _, _, c in groups])
-    keys = np.round(flat * SCALE).astype(np.int64)
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-    inverse = inverse.ravel()
-    sets, start = [], 0
-    for name, kind, coords in groups:
-        n, k = coords.shape[:2]
-        sets.append(CellSet(name, kind, inverse[start:start + n * k].reshape(n, k)))
-        start += n * k
-    return CabMesh(points=unique / SCALE, sets=tuple(sets))
 
 
 def build_cab_mesh(p: CabParameters) -> CabMesh:
@@ -403,22 +221,6 @@ def build_cab_mesh(p: CabParameters) -> CabMesh:
     """
     g = cab_grid(p)
     shells = _shells(p, g)
-    mesh = merge_cells(shells + _unique_segments(_beam_lines(p, g)) + _seat_sets(p))
-    _check_mesh(mesh)
+    mesh = merge_cells(shells + unique_segments(_beam_lines(p, g), BEAM_SETS) + _seat_sets(p))
+    check_mesh(mesh)
     return mesh
-
-
-def _check_mesh(mesh: CabMesh) -> None:
-    """Every node on a shell; no cell with repeated nodes."""
-    shell_nodes = np.zeros(len(mesh.points), dtype=bool)
-    for s in mesh.sets:
-        if s.kind in ("quad", "triangle"):
-            shell_nodes[s.cells.ravel()] = True
-        if s.kind != "vertex" and any(len(set(c)) < len(c) for c in s.cells.tolist()):
-            raise ModelError(f"cab geometry: set {s.name!r} has a degenerate cell")
-    for s in mesh.sets:
-        missing = ~shell_nodes[s.cells.ravel()]
-        if np.any(missing):
-            where = mesh.points[s.cells.ravel()[missing][0]]
-            raise ModelError(f"cab geometry: set {s.name!r} has a node at {where.tolist()} "
-                             "that lies on no shell (not on a grid line of a panel)")
