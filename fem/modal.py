@@ -3,20 +3,32 @@
 ``K phi = omega^2 M phi`` is solved on the unconstrained DOFs with ARPACK
 (``scipy.sparse.linalg.eigsh``) in shift-invert mode, the operator
 ``(K - sigma M)^-1`` coming from one sparse factorisation
-(:func:`fem.linalg.factorize`).  The default shift is negative and small, so
-``K - sigma M`` is positive definite even for a free-free model, and the modes
-nearest to it are the lowest ones, rigid-body modes first.
+(:func:`fem.linalg.factorize`).  Problems with at most ``DENSE_LIMIT`` free
+DOFs use the same spectral transformation with dense LAPACK.
+
+Shift
+-----
+The shift is negative, so ``K - sigma M`` is positive definite even for a
+free-free model and the modes nearest to it are the lowest ones, zero modes
+first.  Its size matters: ``|sigma|`` far below the lowest elastic eigenvalue
+``lam_1`` lets the near-null space swamp the elastic part of every
+shift-inverted vector (measured: 5e-7 relative eigenvalue error instead of
+4e-11 at ``lam_1 / |sigma| = 4000``), far above it slows Lanczos down.  By
+default :func:`solve_modes` starts from :func:`default_shift` (about 1e-8 of
+the mesh's top eigenvalue), estimates ``lam_1`` by 4 steps of block inverse
+iteration with Rayleigh-Ritz, and re-factorises at ``sigma = -lam_1`` (at most
+``SHIFT_ROUNDS`` times, only when the shift moves by more than a factor 3).
 
 Zero modes
 ----------
 A mode counts as a zero (rigid-body or mechanism) mode when its frequency is
-below ``zero_tol_hz`` (default 1e-3 Hz).  Rounding leaves computed rigid-body
-eigenvalues of magnitude about ``eps * max(diag K / diag M)``: for
-``diag K / diag M`` up to 1e12 rad^2/s^2 (a very fine steel shell mesh) that
-is 1e-4 rad^2/s^2, i.e. about 2e-3 Hz at worst and typically 1e-5 Hz or less;
-the lowest elastic mode of a cab structure is several Hz.  Negative rounding
-values are clipped to 0 Hz in ``frequencies_hz``.
-:func:`mechanism_report` names the nodes of zero modes beyond the rigid ones.
+below ``max(zero_tol_hz, 10 f_floor)``, ``f_floor = sqrt(eps max(diag K /
+diag M)) / (2 pi)`` being the size of rounding-level eigenvalues (2e-4 Hz
+for ``diag K / diag M = 1e10``; only meshes far finer than their section
+sizes push it above the 1e-3 Hz default).  Computed zero modes of the test
+frames come out at 1e-5 Hz; negative rounding values are clipped to 0 Hz in
+``frequencies_hz``.  :func:`mechanism_report` names the nodes of zero modes
+beyond the rigid-body ones.
 """
 
 from __future__ import annotations
@@ -30,9 +42,12 @@ import scipy.sparse.linalg as spla
 
 from cabdyn.errors import ModelError
 from fem.dofs import NDOF_PER_NODE
-from fem.linalg import factorize
+from fem.linalg import Solve, factorize
 
-SHIFT_FACTOR = 1e-8  # default sigma = -SHIFT_FACTOR * median(diag K / diag M) on free DOFs
+SHIFT_FACTOR = 1e-8  # first shift: -SHIFT_FACTOR * median(diag K / diag M) on free DOFs
+SHIFT_OF_LOWEST = 1.0  # final shift: -SHIFT_OF_LOWEST * (estimated lowest elastic eigenvalue)
+SHIFT_ROUNDS = 3  # at most this many re-factorisations to place the shift
+ZERO_FLOOR_FACTOR = 10.0  # zero tolerance >= this times the rounding floor
 DENSE_LIMIT = 400  # at most this many free DOFs: dense generalized eigensolver
 
 
@@ -53,6 +68,8 @@ class ModalResult:
         Number of modes below the zero tolerance.
     sigma : float [rad^2/s^2]
         Shift used.
+    zero_tol_hz : float [Hz]
+        Zero-mode tolerance used.
     """
 
     frequencies_hz: np.ndarray
@@ -60,6 +77,7 @@ class ModalResult:
     shapes: np.ndarray
     zero_modes: int
     sigma: float
+    zero_tol_hz: float = 1e-3
 
 
 def _fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
@@ -83,12 +101,14 @@ def _empty_dofs(K: sp.csr_matrix, M: sp.csr_matrix) -> np.ndarray:
 
 
 def default_shift(K: sp.spmatrix, M: sp.spmatrix) -> float:
-    """A small negative shift scaled to the problem.
+    """The first, conditioning-safe shift: ``-SHIFT_FACTOR * median(diag K / diag M)``.
 
-    ``-SHIFT_FACTOR * median(diag K / diag M)`` over DOFs with positive
-    diagonal mass; that median is of the order of the mesh's highest
-    eigenvalues, so the shift sits far below the lowest elastic eigenvalue
-    while keeping ``cond(K - sigma M)`` near ``1 / SHIFT_FACTOR``.
+    The median is taken over DOFs with positive diagonal mass and stiffness;
+    it is of the order of the mesh's highest eigenvalues, so this shift lies
+    far below the lowest elastic eigenvalue while keeping
+    ``cond(K - sigma M)`` near ``1 / SHIFT_FACTOR``.  :func:`solve_modes`
+    then moves the shift to ``-SHIFT_OF_LOWEST`` times an estimate of the
+    lowest elastic eigenvalue (see :func:`_refine_shift`).
     """
     dk = K.diagonal()
     dm = M.diagonal()
@@ -96,6 +116,46 @@ def default_shift(K: sp.spmatrix, M: sp.spmatrix) -> float:
     if not np.any(ok):
         return -1.0
     return -SHIFT_FACTOR * float(np.median(dk[ok] / dm[ok]))
+
+
+def _rounding_floor_hz(K: sp.spmatrix, M: sp.spmatrix) -> float:
+    """Frequency of rounding-level eigenvalues, ``sqrt(eps max(diag K / diag M)) / (2 pi)``."""
+    dk = K.diagonal()
+    dm = M.diagonal()
+    ok = (dm > 0) & (dk > 0)
+    ratio = float(np.max(dk[ok] / dm[ok])) if np.any(ok) else 0.0
+    return float(np.sqrt(np.finfo(float).eps * ratio) / (2 * np.pi))
+
+
+def _factor(K: sp.csr_matrix, M: sp.csr_matrix, sigma: float, backend: str | None) -> Solve:
+    try:
+        return factorize(K - sigma * M, backend=backend)
+    except RuntimeError as exc:
+        raise ModelError(_singular_message(sigma)) from exc
+
+
+def _ritz_estimate(K: sp.csr_matrix, M: sp.csr_matrix, solve: Solve, block: int) -> np.ndarray:
+    """Ritz values after 4 steps of block inverse iteration (ascending, rough)."""
+    x = np.random.default_rng(1).standard_normal((K.shape[0], block))
+    for _ in range(4):
+        x, _ = np.linalg.qr(np.asarray(solve(M @ x)).reshape(x.shape))
+    try:
+        return sla.eigh(x.T @ (K @ x), x.T @ (M @ x), eigvals_only=True)
+    except np.linalg.LinAlgError:
+        return np.zeros(0)
+
+
+def _refine_shift(lam: np.ndarray, sigma0: float, zero_lam: float) -> float:
+    """``-SHIFT_OF_LOWEST * (lowest eigenvalue above the zero threshold)``, else ``sigma0``.
+
+    With ``sigma = -lam_1`` zero modes map to ``1/lam_1`` and elastic ones to
+    at most ``1/(2 lam_1)``: well separated for Lanczos, and the elastic parts
+    of the shift-inverted vectors are not swamped by the near-null space.
+    """
+    elastic = lam[lam > zero_lam]
+    if elastic.size == 0:
+        return sigma0
+    return -SHIFT_OF_LOWEST * float(elastic.min())
 
 
 def _dense_modes(
@@ -114,13 +174,9 @@ def _dense_modes(
 
 
 def _sparse_modes(
-    K: sp.csr_matrix, M: sp.csr_matrix, count: int, sigma: float, backend: str | None
+    K: sp.csr_matrix, M: sp.csr_matrix, count: int, solve: Solve, sigma: float
 ) -> tuple[np.ndarray, np.ndarray]:
     n = K.shape[0]
-    try:
-        solve = factorize((K - sigma * M).tocsr(), backend=backend)
-    except RuntimeError as exc:
-        raise ModelError(_singular_message(sigma)) from exc
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     v0 = np.random.default_rng(0).standard_normal(n)  # generic and reproducible start
     ncv = min(n, max(2 * count + 1, count + 20))
@@ -128,6 +184,32 @@ def _sparse_modes(
     if not np.all(np.isfinite(lam)):
         raise ModelError(_singular_message(sigma))
     return lam, x
+
+
+def _solve_free(
+    K: sp.csr_matrix, M: sp.csr_matrix, count: int, sigma: float | None, zero_lam: float,
+    backend: str | None,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Eigenpairs on the free DOFs, choosing the shift when none is given."""
+    n = K.shape[0]
+    dense = n <= DENSE_LIMIT or count >= n - 1
+    if dense:
+        if sigma is None:
+            sigma0 = default_shift(K, M)
+            sigma = _refine_shift(_dense_modes(K, M, min(count + 6, n), sigma0)[0], sigma0,
+                                  zero_lam)
+        return (*_dense_modes(K, M, count, sigma), sigma)
+    if sigma is not None:
+        return (*_sparse_modes(K, M, count, _factor(K, M, sigma, backend), sigma), sigma)
+    sigma = default_shift(K, M)
+    solve = _factor(K, M, sigma, backend)
+    for _ in range(SHIFT_ROUNDS):
+        ritz = _ritz_estimate(K, M, solve, min(n, 12))
+        new = _refine_shift(ritz, sigma, max(zero_lam, 1e-4 * abs(sigma)))
+        if 1 / 3 < new / sigma < 3.0:
+            break
+        sigma, solve = new, _factor(K, M, new, backend)
+    return (*_sparse_modes(K, M, count, solve, sigma), sigma)
 
 
 def _singular_message(sigma: float) -> str:
@@ -162,9 +244,11 @@ def solve_modes(
         Constrained DOFs, eliminated (their shape entries are zero).  DOFs
         whose K and M rows are both zero are eliminated as well.
     sigma : float, optional [rad^2/s^2]
-        Shift; default :func:`default_shift` (negative, small).
+        Shift (negative); default: placed at minus the estimated lowest
+        elastic eigenvalue (module docstring).
     zero_tol_hz : float [Hz]
-        Frequencies below this count as zero modes.
+        Frequencies below this count as zero modes (raised to 10 times the
+        rounding floor if that is larger; the value used is returned).
     backend : str, optional
         Factorisation backend for :func:`fem.linalg.factorize`.
 
@@ -190,20 +274,18 @@ def solve_modes(
     idx = np.flatnonzero(free)
     kf = K[idx][:, idx]
     mf = M[idx][:, idx]
-    if sigma is None:
-        sigma = default_shift(kf, mf)
     count = min(int(count), idx.size)
-    if idx.size <= DENSE_LIMIT or count >= idx.size - 1:
-        lam, x = _dense_modes(kf, mf, count, sigma)
-    else:
-        lam, x = _sparse_modes(kf, mf, count, sigma, backend)
+    zero_tol_hz = max(zero_tol_hz, ZERO_FLOOR_FACTOR * _rounding_floor_hz(kf, mf))
+    zero_lam = (2 * np.pi * zero_tol_hz) ** 2
+    lam, x, sigma = _solve_free(kf, mf, count, sigma, zero_lam, backend)
     order = np.argsort(lam)
     lam, x = lam[order][:count], x[:, order][:, :count]
     x = x / np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
     shapes = np.zeros((n, x.shape[1]))
     shapes[idx] = x
     freq = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
-    return ModalResult(freq, lam, shapes, int(np.sum(freq < zero_tol_hz)), float(sigma))
+    zero = int(np.sum(freq < zero_tol_hz))
+    return ModalResult(freq, lam, shapes, zero, float(sigma), float(zero_tol_hz))
 
 
 @dataclass(frozen=True)
