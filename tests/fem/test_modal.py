@@ -8,6 +8,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from cabdyn.errors import ModelError
+from fem.linalg import available_backends
 from fem.modal import mechanism_report, solve_modes
 from fem.rigid import rigid_body_vectors
 
@@ -129,3 +130,18 @@ def test_mechanism_report_free_rigid_only() -> None:
     res = solve_modes(K, M, 8)
     assert res.zero_modes == 6
     assert mechanism_report(res.shapes[:, :6], M, R).extra_modes == 0
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_shift_is_placed_at_the_lowest_elastic_mode(backend: str) -> None:
+    K, M = _chain(120, seed=5)  # 720 DOF: sparse path, 6 zero modes
+    res = solve_modes(K, M, 12, backend=backend)
+    lam7 = res.eigenvalues[6]
+    # default: sigma = -(estimated lowest elastic eigenvalue); the estimate is a
+    # Ritz upper bound from 4 inverse-iteration steps, so within a factor ~3
+    assert 1 / 3 < -res.sigma / lam7 < 3
+    ref = _dense_freqs(K, M)[6:12]
+    np.testing.assert_allclose(res.frequencies_hz[6:], ref, rtol=1e-8)
+    given = solve_modes(K, M, 12, sigma=-5.0, backend=backend)
+    assert given.sigma == -5.0
+    np.testing.assert_allclose(given.frequencies_hz[6:], ref, rtol=1e-8)
