@@ -95,10 +95,12 @@ def factorize(a: sp.spmatrix | sp.sparray, backend: str | None = None) -> Solve:
     raise ValueError(f"unknown factorisation backend {backend!r}")
 
 
-#: Iterative-refinement steps after each PARDISO solve.  Shift-invert with a tiny
-#: negative shift makes ``K - sigma M`` nearly singular (condition ~1e8 for a free
-#: structure); refinement restores full accuracy of the solve.
-ITERATIVE_REFINEMENT = 2
+#: Iterative-refinement steps after each PARDISO solve (MKL ``iparm[7]``).  None by
+#: default: Cholesky is backward stable and :mod:`fem.modal` places the shift so that
+#: ``K - sigma M`` is well conditioned on the wanted modes (FV16 at 128 x 128: the ten
+#: frequencies agree to 1e-9 with and without two steps, which triple the solve time).
+#: PARDISO still refines by itself when it had to perturb pivots.
+ITERATIVE_REFINEMENT = 0
 
 _SPD, _SYMMETRIC_INDEFINITE = 2, -2
 _ANALYSE_FACTOR, _SOLVE, _RELEASE = 12, 33, -1
