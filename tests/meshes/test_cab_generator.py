@@ -13,6 +13,7 @@ from meshes.cab import SHELL_SETS, BoxSection, CabMesh, CellSet, grid_lines
 from meshes.estimate import estimate_mass_properties
 from meshes.generate_br400 import (
     SEAT_MASSES,
+    SEAT_WIDTH,
     SECTIONS,
     THICKNESS,
     br400_estimate,
@@ -20,9 +21,11 @@ from meshes.generate_br400 import (
     br400_parameters,
     write_br400,
 )
+from meshes.seat import chair_profile, ear_clip
 
 BR400 = Path(__file__).resolve().parents[2] / "meshes" / "br400"
-FILES = ("cab.msh", "cab.toml", "cab_4point.toml")
+FILES = ("cab.msh", "cab.toml", "cab_4point.toml", "cab_seat_surfaces.toml", "driver-seat.stl",
+         "passenger-seat.stl")
 
 # Thesis Table 3.3: mass and centroid of the FE cab model.
 THESIS_MASS = 623.18
@@ -222,3 +225,62 @@ def test_mounts_at_the_fitted_positions_on_bracket_nodes(file, expected, fe_mass
         # relative to the FE centroid, within the centroid tolerance above
         offset = points[m.node] - fe_mass.centroid_m
         np.testing.assert_allclose(offset, expected[m.mount.name], atol=5e-3)
+
+
+# -- the seat surfaces of the surface-mass demonstration ------------------------------
+def _polygon_area_centroid(poly: np.ndarray) -> tuple[float, np.ndarray]:
+    """Shoelace area and centroid of a simple polygon (independent of trimesh)."""
+    u, v = poly[:, 0], poly[:, 1]
+    cross = u * np.roll(v, -1) - np.roll(u, -1) * v
+    area = 0.5 * cross.sum()
+    cu = ((u + np.roll(u, -1)) * cross).sum() / (6 * area)
+    cv = ((v + np.roll(v, -1)) * cross).sum() / (6 * area)
+    return float(area), np.array([cu, cv])
+
+
+def test_ear_clipping_covers_the_polygon():
+    poly = chair_profile(0.0, 0.0)
+    tris = ear_clip(poly)
+    t = poly[tris]
+    areas = 0.5 * ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                   - (t[:, 2, 0] - t[:, 0, 0]) * (t[:, 1, 1] - t[:, 0, 1]))
+    assert len(tris) == len(poly) - 2
+    assert np.all(areas > 0)  # all counter-clockwise, none degenerate
+    assert areas.sum() == pytest.approx(_polygon_area_centroid(poly)[0], rel=1e-13)
+
+
+@pytest.mark.parametrize("name", list(SEAT_MASSES))
+def test_seat_surface_is_closed_with_the_prism_volume(name):
+    import trimesh
+
+    surf = trimesh.load(BR400 / f"{name}.stl", force="mesh")
+    p = br400_parameters()
+    area, (cy, cz) = _polygon_area_centroid(chair_profile(p.seats[name][1], p.floor_y))
+    assert surf.is_watertight and surf.is_winding_consistent
+    # prism: volume = profile area x width; centroid = (seat x, profile centroid)
+    assert surf.volume == pytest.approx(area * SEAT_WIDTH, rel=1e-9)  # STL written to 1e-9 m
+    np.testing.assert_allclose(surf.center_mass, [p.seats[name][0], cy, cz], atol=1e-8)
+
+
+def test_seat_surfaces_move_the_seat_masses_to_their_solids(fe_mass):
+    from fem.analysis import modal_analysis
+    from fem.loader import load_fe_model
+    from fem.massprops import mass_properties
+    from fem.system import build_system
+
+    model = load_fe_model(BR400 / "cab_seat_surfaces.toml")
+    system = build_system(model)
+    demo = mass_properties(system.M, system.coords)
+    p = br400_parameters()
+    shift = np.zeros(3)
+    for name, m in SEAT_MASSES.items():
+        xc, zc = p.seats[name]
+        _, (cy, cz) = _polygon_area_centroid(chair_profile(zc, p.floor_y))
+        shift += m * (np.array([xc, cy, cz]) - p.seat_nodes(name).mean(axis=0))
+    # same total mass; the centroid moves by sum m (c_solid - c_floor_nodes) / M
+    assert demo.mass_kg == pytest.approx(fe_mass.mass_kg, rel=1e-12)
+    np.testing.assert_allclose(demo.centroid_m, fe_mass.centroid_m + shift / demo.mass_kg,
+                               atol=1e-7)
+    # the rigid links tie each seat to its floor nodes without a mechanism
+    modes = modal_analysis(model, 7, system=system)
+    assert modes.zero_modes == 0
