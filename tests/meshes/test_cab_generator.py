@@ -284,3 +284,18 @@ def test_seat_surfaces_move_the_seat_masses_to_their_solids(fe_mass):
     # the rigid links tie each seat to its floor nodes without a mechanism
     modes = modal_analysis(model, 7, system=system)
     assert modes.zero_modes == 0
+
+
+@pytest.mark.slow
+def test_mount_modes_of_the_committed_mesh_are_converged(tmp_path, fe_model):
+    # Refinement series measured with this generator (Hz, h = 0.2 / 0.1 / 0.05 / 0.025 m):
+    # pitch+bounce 7.802 / 7.780 / 7.745 / 7.732, longitudinal 12.952 / 12.912 / 12.874 /
+    # 12.868, pitch+longitudinal 21.954 / 21.882 / 21.836 / 21.825: h = 0.1 m is within
+    # 0.7 % of the finest mesh, so it must be within 1 % of the h = 0.05 m mesh.
+    from fem.analysis import modal_analysis
+    from fem.loader import load_fe_model
+
+    write_br400(br400_mesh(0.05), tmp_path)
+    fine = modal_analysis(load_fe_model(tmp_path / "cab.toml"), 6).frequencies_hz
+    coarse = modal_analysis(fe_model, 6).frequencies_hz
+    np.testing.assert_allclose(coarse, fine, rtol=1e-2)
