@@ -256,8 +256,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Write the files; print the analytic mass properties."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "br400")
+    parser.add_argument("--element-size", type=float, default=0.1,
+                        help="target element edge [m] (the committed files use 0.1)")
     args = parser.parse_args(argv)
-    mesh = br400_mesh()
+    mesh = br400_mesh(args.element_size)
     for path in write_br400(mesh, args.out):
         print(path)
     est = br400_estimate(mesh)
