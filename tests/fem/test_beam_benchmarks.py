@@ -96,9 +96,11 @@ def test_cantilever_convergence_rate_h4() -> None:
 @pytest.mark.parametrize("case", list(BETA_L))
 def test_convergence_rates_all_supports(case: str) -> None:
     for mode in range(len(BETA_L[case])):
-        slope, finest = _rate(case, mode, [8, 16, 32, 64])
+        # n = 64 would put the first cantilever mode at rounding level (2e-11);
+        # n = 4 is pre-asymptotic for the higher modes (3.56 for the 4th cantilever)
+        slope, finest = _rate(case, mode, [8, 16, 32])
         assert 3.8 < slope < 4.3, (case, mode, slope)
-        assert finest < 3e-6  # 64 elements: measured <= 1.1e-6 (docs/theory-beams.md)
+        assert finest < 2.5e-5  # 32 elements: measured <= 1.64e-5 (docs/theory-beams.md)
 
 
 def _double_cross(per_arm: int):
