@@ -65,11 +65,43 @@ class BoxSection:
 
 @dataclass(frozen=True)
 class CabParameters:
-    """Dimensions of the cab (all in m; see ``meshes/br400/README.md``).
+    """Dimensions of the cab (all lengths in m; see ``meshes/br400/README.md``).
 
     The box spans ``0 <= x <= width``, ``floor_y <= y <= roof_y`` and
     ``rear_z <= z <= front_z``.  Openings are :class:`Span` regions; a cell is
     removed when its centre lies inside one.  The left wall is at ``x = width``.
+
+    Parameters
+    ----------
+    width, floor_y, roof_y, front_z, rear_z : float
+        The box.
+    windscreen, rear_window : Span
+        Openings in the front and rear walls (x and y ranges).
+    door : Span
+        Opening in both side walls (y and z ranges); its rear edge is the B-pillar.
+    front_bushings : tuple of (3,) float
+        Bushing nodes, ahead of the front wall; each is the apex of a bracket
+        whose base runs up the front wall from the floor to the windscreen sill.
+    rear_bracket : Span
+        The rear bracket plate: its height (``y = (h, h)``), lateral range and
+        ``z = (outer edge, rear_z)``.
+    rear_mount_x : tuple of float
+        Lateral positions of mount nodes on the plate's outer edge.
+    seats : dict of str to (x, z)
+        Seat centres; each seat is a node set of four floor nodes.
+    seat_footprint : (2,) float
+        Lateral and longitudinal spacing of those four nodes.
+    floor_rail_x, floor_cross_z, roof_bow_z : tuple of float
+        Longitudinal floor rails, floor cross members and roof bows.
+    roof_stiffener_x, front_stiffener_x, rear_stiffener_x, side_stiffener_y : tuple of float
+        Light stiffeners: along the roof, up the front wall below the sill, up
+        the rear wall below the window, along the side walls behind the doors.
+    element_size : float
+        Largest element edge.
+    min_spacing : float
+        Smallest admissible distance between two required grid lines.
+    extra_lines : dict of axis name to tuple of float
+        Additional grid lines.
     """
 
     width: float
