@@ -71,6 +71,28 @@ def plane_stress(E: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return d
 
 
+def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.ndarray:
+    """``sum_q wdet_q B_q^T D B_q`` as one batched matrix product.
+
+    Parameters
+    ----------
+    b : (n, q, s, m) float
+        Strain-displacement rows at the quadrature points.
+    d : (n, s, s) float or None
+        Constitutive matrices (``None``: identity).
+    wdet : (n, q) float
+        Weights times Jacobian determinants (and any scalar factor).
+
+    Returns
+    -------
+    (n, m, m) float
+    """
+    n, q, s, m = b.shape
+    db = b if d is None else np.matmul(d[:, None], b)
+    left = (b * wdet[:, :, None, None]).reshape(n, q * s, m)
+    return np.matmul(left.transpose(0, 2, 1), db.reshape(n, q * s, m))
+
+
 def _edge_derivatives(edge_grad, au, av):
     ux = np.einsum("cqm,cma->cqa", edge_grad[..., 0], au)
     uy = np.einsum("cqm,cma->cqa", edge_grad[..., 1], au)
@@ -120,8 +142,7 @@ def membrane_strain_stiffness(
     b[:, :, 2, :, 2] = uy + vx
     b = b.reshape(n, q, 3, 3 * k)
     dt = plane_stress(E, nu) * thickness[:, None, None]
-    db = np.einsum("cst,cqtj->cqsj", dt, b, optimize=True)
-    return np.einsum("cqsi,cqsj,cq->cij", b, db, wdet, optimize=True)
+    return weighted_gram(b, dt, wdet)
 
 
 def drilling_penalty(
@@ -150,4 +171,4 @@ def drilling_penalty(
     p[..., 1] = 0.5 * grad[..., 0]
     p[..., 2] = 0.5 * (vx - uy) - shape
     p = p.reshape(n, q, 3 * k)
-    return np.einsum("cqi,cqj,cq->cij", p, p, wdet * gamma_t[:, None], optimize=True)
+    return weighted_gram(p[:, :, None, :], None, wdet * gamma_t[:, None])

@@ -24,6 +24,7 @@ from fem.elements.shell_membrane import (
     drilling_penalty,
     edge_coefficients,
     membrane_strain_stiffness,
+    weighted_gram,
 )
 
 SHEAR_FACTOR = 5.0 / 6.0
@@ -155,9 +156,9 @@ def mitc4_plate(local, thickness, E, nu) -> np.ndarray:
     dmat[:, 0, 1] = dmat[:, 1, 0] = db * nu
     dmat[:, 2, 2] = db * (1.0 - nu) / 2.0
     wdet = det * w
-    kb = np.einsum("cpsi,cst,cptj,cp->cij", bend, dmat, bend, wdet, optimize=True)
+    kb = weighted_gram(bend, dmat, wdet)
     kgt = SHEAR_FACTOR * E / (2.0 * (1.0 + nu)) * thickness
-    ks = np.einsum("cpsi,cpsj,cp->cij", shear, shear, wdet * kgt[:, None], optimize=True)
+    ks = weighted_gram(shear, None, wdet * kgt[:, None])
     return kb + ks
 
 

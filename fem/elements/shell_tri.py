@@ -28,6 +28,7 @@ from fem.elements.shell_membrane import (
     drilling_penalty,
     edge_coefficients,
     membrane_strain_stiffness,
+    weighted_gram,
 )
 
 _EDGES = np.array([[0, 1], [1, 2], [2, 0]])
@@ -114,7 +115,7 @@ def dkt_plate(local, thickness, E, nu) -> np.ndarray:
     dmat[:, 0, 1] = dmat[:, 1, 0] = db * nu
     dmat[:, 2, 2] = db * (1.0 - nu) / 2.0
     wdet = area[:, None] * w[None, :]
-    return np.einsum("cpsi,cst,cptj,cp->cij", b, dmat, b, wdet, optimize=True)
+    return weighted_gram(b, dmat, wdet)
 
 
 def tri_shape_integrals(local: np.ndarray) -> np.ndarray:
