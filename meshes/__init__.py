@@ -1,0 +1,1 @@
+"""The BR-400 cab generator (parametric geometry, structured mesher) and its committed files."""
