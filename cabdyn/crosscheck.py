@@ -32,7 +32,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 #: Default rigid fraction above which an FE mode may be paired with a lumped mode.
-RIGID_THRESHOLD = 0.5
+#: A mount mode that couples with a panel or frame mode of nearby frequency splits
+#: into two FE modes carrying roughly half of the rigid motion each; 0.3 keeps both
+#: candidates while pure panel modes (rigid fraction of a few per cent) stay out.
+RIGID_THRESHOLD = 0.3
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,11 +51,14 @@ class RigidProjection:
         ``q^T M_r q / phi^T M phi``, in [0, 1].
     M_r : (6, 6) float [kg, kg m, kg m^2]
         ``Phi_r^T M Phi_r``: the rigid-body mass matrix about the reference point.
+    modal_mass : (n,) float
+        ``phi^T M phi`` of each mode.
     """
 
     q: np.ndarray
     rigid_fraction: np.ndarray
     M_r: np.ndarray
+    modal_mass: np.ndarray
 
 
 def rigid_projection(shapes: np.ndarray, M, rigid: np.ndarray) -> RigidProjection:
@@ -80,7 +86,37 @@ def rigid_projection(shapes: np.ndarray, M, rigid: np.ndarray) -> RigidProjectio
     modal_mass = np.einsum("in,in->n", shapes, np.asarray(M @ shapes))
     rigid_mass = np.einsum("in,ij,jn->n", q, M_r, q)
     fraction = np.clip(rigid_mass / modal_mass, 0.0, 1.0)
-    return RigidProjection(q=q, rigid_fraction=fraction, M_r=M_r)
+    return RigidProjection(q=q, rigid_fraction=fraction, M_r=M_r, modal_mass=modal_mass)
+
+
+def energy_share(lumped_shapes: np.ndarray, projection: RigidProjection) -> np.ndarray:
+    """Share of each lumped mode's kinetic energy carried by each FE mode.
+
+    The lumped mode ``q_l``, expanded on the mesh as the rigid motion
+    ``Phi_r q_l``, is correlated with the full FE mode ``phi``:
+
+        E_lj = (q_l^T Phi_r^T M phi_j)^2 / ((q_l^T M_r q_l)(phi_j^T M phi_j))
+             = weighted_MAC(q_l, q_j) * rigid_fraction_j,
+
+    the squared full-field cross-orthogonality.  Over a complete set of FE
+    modes each row sums to 1, so ``E_lj`` tells how a mount mode is split
+    among FE modes when the cab's flexibility couples it with structural modes.
+
+    Parameters
+    ----------
+    lumped_shapes : (6, p) float
+    projection : RigidProjection
+        Of ``n`` FE modes.
+
+    Returns
+    -------
+    (p, n) float in [0, 1]
+    """
+    a = _columns(np.asarray(lumped_shapes, dtype=float))
+    Wq = projection.M_r @ projection.q
+    num = (a.T @ Wq) ** 2
+    na = np.einsum("ip,ij,jp->p", a, projection.M_r, a)
+    return np.clip(num / np.outer(na, projection.modal_mass), 0.0, 1.0)
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -216,6 +252,9 @@ class Comparison:
         As ``mac`` with the rigid-body mass ``M_r`` as weight.
     cross_orthogonality : (p, n) float
         Signed, normalised ``q_lumped^T M_r q_fe``.
+    energy_share : (p, n) float
+        Share of each lumped mode's kinetic energy in each FE mode
+        (:func:`energy_share`).
     pairs : tuple of Pair
     threshold : float
         Rigid fraction above which FE modes were eligible for pairing.
@@ -228,6 +267,7 @@ class Comparison:
     mac: np.ndarray
     weighted_mac: np.ndarray
     cross_orthogonality: np.ndarray
+    energy_share: np.ndarray
     pairs: tuple[Pair, ...]
     threshold: float
 
@@ -263,11 +303,13 @@ class Comparison:
             "mac": self.mac,
             "weighted_mac": self.weighted_mac,
             "cross_orthogonality": self.cross_orthogonality,
+            "energy_share": self.energy_share,
             "rigid_threshold": self.threshold,
             "pairs": [
                 {"lumped": p.lumped, "fe": p.fe, "mac": p.mac,
                  "weighted_mac": float(self.weighted_mac[p.lumped, p.fe]),
                  "rigid_fraction": float(self.rigid_fraction[p.fe]),
+                 "energy_share": float(self.energy_share[p.lumped, p.fe]),
                  "frequency_error_pct": p.frequency_error_pct}
                 for p in self.pairs
             ],
@@ -317,6 +359,7 @@ def compare(
         mac=m,
         weighted_mac=weighted_mac(lumped_shapes, proj.q, proj.M_r),
         cross_orthogonality=cross_orthogonality(lumped_shapes, proj.q, proj.M_r),
+        energy_share=energy_share(lumped_shapes, proj),
         pairs=pair_modes(m, fl, ff, proj.rigid_fraction, threshold),
         threshold=threshold,
     )

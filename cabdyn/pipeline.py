@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cabdyn.crosscheck import RIGID_THRESHOLD, Comparison, compare
+from cabdyn.errors import ModelError
 from cabdyn.fe_to_lumped import lumped_from_fe, scale_stiffness
 from cabdyn.outputs import dump_json, staged_directory
 from cabdyn.progress import Progress, no_progress
@@ -33,6 +34,9 @@ from lumped.modes import Modes, dominant_labels, energy_distribution, undamped_m
 DEFAULT_FE_MODES = 24
 #: Upper limit of that search.
 MAX_FE_MODES = 192
+#: The search also stops once the FE modes reach this multiple of the highest
+#: lumped frequency.
+BAND = 2.0
 #: Structural modes rendered in a run besides the paired (mount) modes.
 STRUCTURAL_RENDERED = 2
 _STEPS = 6
@@ -126,8 +130,8 @@ def analyse(
         Factor on every Young's and shear modulus (:func:`scale_stiffness`).
     count : int, optional
         FE modes to compute; by default :data:`DEFAULT_FE_MODES`, doubled (up to
-        :data:`MAX_FE_MODES`) until six modes have a rigid fraction above
-        ``threshold``.
+        :data:`MAX_FE_MODES`, or until the highest reaches :data:`BAND` times the
+        highest lumped frequency) until all six lumped modes are paired.
     threshold : float
         Rigid fraction above which an FE mode may be paired with a lumped mode.
     progress : callable
@@ -150,17 +154,37 @@ def analyse(
     wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
     while True:
         progress(2, _STEPS, f"FE modes ({wanted})")
-        fe = modal_analysis(model, wanted, system=system)
+        fe = fe_modes(model, system, wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
                              fe.shapes, system.M, R, threshold)
         enough = len(comparison.pairs) >= len(lmodes.frequencies_hz)
-        if count or enough or wanted >= MAX_FE_MODES or wanted >= system.ndof // 2:
+        # Past BAND times the highest lumped frequency more modes cannot add partners.
+        beyond = fe.frequencies_hz[-1] > BAND * lmodes.frequencies_hz.max()
+        if count or enough or beyond or wanted >= MAX_FE_MODES or wanted >= system.ndof // 2:
             break
         wanted *= 2
     progress(3, _STEPS, "cross-check")
     labels = fe_mode_labels(comparison, lumped)
     return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels,
                       stiffness_scale)
+
+
+def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
+    """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
+
+    The solver's zero-mode count uses a tolerance raised with the rounding floor
+    of ``diag K / diag M``; for a cab made very stiff (``stiffness_scale`` 1e5)
+    that floor can exceed the mount frequencies, so modes are accepted unless a
+    mesh part floats or a frequency is below the model's own
+    ``[modes] zero_tolerance_hz``.
+    """
+    fe = modal_analysis(model, count, system=system, strict=False)
+    if fe.mechanism is not None and (
+        fe.mechanism.extra_modes == 0
+        or fe.frequencies_hz[0] < model.modes.zero_tolerance_hz
+    ):
+        raise ModelError(fe.mechanism.message)
+    return fe
 
 
 def fe_mode_labels(comparison: Comparison, lumped: LumpedModel) -> tuple[str, ...]:
@@ -227,20 +251,38 @@ def write_outputs(
     return RunResult(out, files)
 
 
+#: Largest number of FE modes shown as columns of the heat maps.
+MAX_HEATMAP_COLUMNS = 40
+
+
+def heatmap_columns(comparison: Comparison) -> int:
+    """FE modes shown in the heat maps: up to 1.5 times the highest paired or lumped
+    frequency (at least every paired mode), at most :data:`MAX_HEATMAP_COLUMNS`."""
+    c = comparison
+    top = max([c.lumped_frequencies_hz.max()]
+              + [c.fe_frequencies_hz[p.fe] for p in c.pairs])
+    n = int(np.searchsorted(c.fe_frequencies_hz, 1.5 * top, side="right"))
+    last_pair = max((p.fe for p in c.pairs), default=0) + 1
+    return max(min(n, MAX_HEATMAP_COLUMNS), last_pair, 1)
+
+
 def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, Path]:
     c = result.comparison
+    n = heatmap_columns(c)
     fe_names = [f"{i + 1}" + ("" if f > c.threshold else "s")
-                for i, f in enumerate(c.rigid_fraction)]
+                for i, f in enumerate(c.rigid_fraction[:n])]
     lumped_names = [f"{i + 1} {d}" for i, d in enumerate(result.lumped_modes.dominant)]
     pairs = [(p.lumped, p.fe) for p in c.pairs]
-    charts = {
-        "mac": plots.mac_heatmap(c.mac, stage / "mac.png", row_labels=lumped_names,
-                                 col_labels=fe_names, highlight=pairs),
-        "weighted_mac": plots.mac_heatmap(c.weighted_mac, stage / "mac_weighted.png",
-                                          row_labels=lumped_names, col_labels=fe_names,
-                                          highlight=pairs,
-                                          title="Mass-weighted MAC (lumped x FE)"),
-    }
+    charts = {}
+    for key, matrix, title in (
+        ("mac", c.mac, "MAC (lumped x FE)"),
+        ("weighted_mac", c.weighted_mac, "Mass-weighted MAC (lumped x FE)"),
+        ("energy_share", c.energy_share, "Share of the lumped mode's kinetic energy in each "
+                                         "FE mode"),
+    ):
+        charts[key] = plots.mac_heatmap(matrix[:, :n], stage / f"{key}.png",
+                                        row_labels=lumped_names, col_labels=fe_names,
+                                        highlight=pairs, title=title)
     from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ
 
     reference = ({"thesis lumped": THESIS_LUMPED_HZ, "thesis FE": THESIS_FE_HZ}

@@ -4,7 +4,8 @@ The content is built once as a list of blocks (headings, paragraphs, tables,
 images) and rendered twice: to HTML with every image embedded as base64 (the
 file can be mailed on its own) and to Markdown with relative image links.
 With ``thesis=True`` the published BR-400 values are set beside the computed
-ones (thesis Tables 3.3, 4.1 and 4.4).
+ones (thesis Tables 3.3, 4.1 and 4.4), each computed lumped mode beside the
+thesis mode whose Table 4.1 eigenvector it matches best.
 """
 
 from __future__ import annotations
@@ -33,6 +34,36 @@ THESIS_FE_HZ = (2.50, 7.00, 7.60, 9.30, 12.20, 20.17)
 #: Thesis Table 4.1 / 4.4 dominant motions.
 THESIS_MOTIONS = ("lateral", "pitch + bounce", "roll", "yaw", "longitudinal",
                   "pitch + longitudinal")
+#: Thesis Table 4.1 eigenvectors (its rows read in the order of Table 4.2), stored as
+#: columns [x, y, z, rx, ry, rz] (x lateral, y vertical, z longitudinal).
+THESIS_SHAPES = np.array([
+    [1.0, 0.0, 0.0, 0.0, 0.107, 0.034],
+    [0.0, 0.982, 0.32, 1.0, 0.0, 0.0],
+    [-0.015, 0.0, 0.0, 0.0, -0.136, 1.0],
+    [-0.065, 0.0, 0.0, 0.0, 1.0, 0.117],
+    [0.0, -0.306, 1.0, -0.042, 0.0, 0.0],
+    [0.0, -0.386, -0.101, 1.0, 0.0, 0.0],
+]).T
+
+
+def thesis_match(result: CrossCheck) -> np.ndarray:
+    """For each lumped mode, the thesis mode (index into the thesis tables) it matches.
+
+    One-to-one by the mass-weighted MAC of the mode shapes with the thesis's
+    Table 4.1 eigenvectors, so that rows compare like motions even when the
+    order of close modes differs.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    from cabdyn.crosscheck import weighted_mac
+    from lumped.assembly import mass_matrix
+
+    W = mass_matrix(result.lumped.body)
+    rows, cols = linear_sum_assignment(-weighted_mac(result.lumped_modes.shapes,
+                                                     THESIS_SHAPES, W))
+    out = np.empty(len(rows), dtype=int)
+    out[rows] = cols
+    return out
 
 
 @dataclass(frozen=True)
@@ -101,11 +132,12 @@ def lumped_section(result: CrossCheck, thesis: bool) -> list[Block]:
     headers = ["mode", "f [Hz]", "dominant"] + [f"{n} [%]" for n in names]
     if thesis:
         headers += ["thesis Table 4.1 [Hz]", "thesis motion"]
+        match = thesis_match(result)
     rows = []
     for i, f in enumerate(lm.frequencies_hz):
         row = [str(i + 1), _f(f, 3), lm.dominant[i], *(_f(e, 1) for e in lm.energy_pct[i])]
         if thesis:
-            row += [_f(THESIS_LUMPED_HZ[i]), THESIS_MOTIONS[i]]
+            row += [_f(THESIS_LUMPED_HZ[match[i]]), THESIS_MOTIONS[match[i]]]
         rows.append(row)
     return [heading("Lumped model (FE mass properties on the FE mounts)"),
             paragraph("Undamped modes of the rigid body with the FE model's mass, centroid "
@@ -118,29 +150,36 @@ def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
     c = result.comparison
     by_lumped = {p.lumped: p for p in c.pairs}
     headers = ["lumped mode", "dominant", "lumped [Hz]", "FE mode", "FE [Hz]", "error [%]",
-               "MAC", "weighted MAC", "rigid fraction"]
+               "MAC", "weighted MAC", "rigid fraction", "energy share"]
     if thesis:
-        headers += ["thesis lumped [Hz]", "thesis FE [Hz]", "thesis error [%]"]
+        headers += ["thesis motion", "thesis lumped [Hz]", "thesis FE [Hz]", "thesis error [%]"]
+        match = thesis_match(result)
     rows = []
     for i, f in enumerate(c.lumped_frequencies_hz):
         p = by_lumped.get(i)
         row = [str(i + 1), result.lumped_modes.dominant[i], _f(f, 3)]
         if p is None:
-            row += ["unpaired", "-", "-", "-", "-", "-"]
+            row += ["unpaired", "-", "-", "-", "-", "-", "-"]
         else:
             row += [str(p.fe + 1), _f(c.fe_frequencies_hz[p.fe], 3),
                     _f(p.frequency_error_pct, 1), _f(p.mac, 3),
-                    _f(c.weighted_mac[i, p.fe], 3), _f(c.rigid_fraction[p.fe], 3)]
+                    _f(c.weighted_mac[i, p.fe], 3), _f(c.rigid_fraction[p.fe], 3),
+                    _f(c.energy_share[i, p.fe], 3)]
         if thesis:
-            tl, tf = THESIS_LUMPED_HZ[i], THESIS_FE_HZ[i]
-            row += [_f(tl), _f(tf), _f(100 * (tf - tl) / tl, 1)]
+            k = match[i]
+            tl, tf = THESIS_LUMPED_HZ[k], THESIS_FE_HZ[k]
+            row += [THESIS_MOTIONS[k], _f(tl), _f(tf), _f(100 * (tf - tl) / tl, 1)]
         rows.append(row)
     return [heading("FE modes vs lumped modes"),
             paragraph(f"Each FE mode is projected M-orthogonally on the 6 rigid-body DOF at the "
                       f"FE centroid; the MAC compares these 6-vectors with the lumped modes. "
                       f"Pairing is one-to-one, maximising the total MAC over FE modes whose "
                       f"rigid fraction exceeds {c.threshold:g}; error = 100 (f_FE - f_lumped) "
-                      f"/ f_lumped. Stiffness scale of the cab: {result.stiffness_scale:g}."),
+                      f"/ f_lumped. Energy share: the part of the lumped mode's kinetic energy, "
+                      f"as a rigid motion of the mesh, found in the FE mode (squared full-field "
+                      f"cross-orthogonality); shares below 1 show how the cab's flexibility "
+                      f"splits a mount mode among FE modes. Stiffness scale of the cab: "
+                      f"{result.stiffness_scale:g}."),
             table(headers, rows)]
 
 
@@ -173,7 +212,8 @@ def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[P
     blocks += lumped_section(result, thesis)
     blocks += comparison_section(result, thesis)
     for key, caption in (("frequencies", "Paired frequencies"), ("mac", "MAC (lumped x FE)"),
-                         ("weighted_mac", "Mass-weighted MAC")):
+                         ("weighted_mac", "Mass-weighted MAC"),
+                         ("energy_share", "Energy share of the lumped modes in the FE modes")):
         if key in charts:
             blocks.append(image(charts[key], caption))
     blocks += fe_modes_section(result)

@@ -184,3 +184,23 @@ def test_comparison_dict_has_the_cli_keys():
         assert key in d
     assert np.asarray(d["mac"]).shape == (6, 6)
     assert set(d["pairs"][0]) >= {"lumped", "fe", "mac", "frequency_error_pct"}
+
+
+def test_energy_share_rows_sum_to_one_over_a_complete_basis():
+    # The FE modes of a complete M-orthonormal basis expand any rigid motion exactly,
+    # so sum_j E_lj = 1 for every lumped mode (Parseval in the M inner product).
+    from scipy.linalg import eigh
+
+    from cabdyn.crosscheck import energy_share
+
+    M, rigid, _, _ = _point_cloud(n=8, seed=9)
+    rng = np.random.default_rng(9)
+    A = rng.normal(size=(24, 24))
+    _, phi = eigh(A @ A.T + np.eye(24), M)
+    q_l = rng.normal(size=(6, 6))
+    share = energy_share(q_l, rigid_projection(phi, M, rigid))
+    np.testing.assert_allclose(share.sum(axis=1), 1.0, rtol=1e-10)
+    # For a rigid FE mode the share equals the weighted MAC (rigid fraction 1).
+    proj = rigid_projection(rigid @ q_l, M, rigid)
+    np.testing.assert_allclose(energy_share(q_l, proj), weighted_mac(q_l, proj.q, proj.M_r),
+                               rtol=1e-10)

@@ -21,13 +21,13 @@ def test_write_outputs_produces_the_report_set(box_model, tmp_path):
     out = tmp_path / "out"
     written = pipeline.write_outputs(result, out, thesis=True, render_indices=np.array([0, 2]))
     names = {p.as_posix() for p in written.files}
-    assert {"results.json", "report.html", "report.md", "mac.png", "mac_weighted.png",
-            "frequencies.png", "paraview/modes.xdmf", "paraview/modes.vtu",
+    assert {"results.json", "report.html", "report.md", "mac.png", "weighted_mac.png",
+            "energy_share.png", "frequencies.png", "paraview/modes.xdmf", "paraview/modes.vtu",
             "modes/mode_01_sheet.png", "modes/mode_03_iso.png"} <= names
     assert all((out / n).is_file() for n in names)
     page = (out / "report.html").read_text()
     # Self-contained: every image inline, no link to a file beside it.
-    assert page.count('src="data:image/png;base64,') == 3 + 2
+    assert page.count('src="data:image/png;base64,') == 4 + 2
     assert ".png\"" not in page
     md = (out / "report.md").read_text()
     assert "![MAC (lumped x FE)](mac.png)" in md
