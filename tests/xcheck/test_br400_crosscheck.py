@@ -1,0 +1,45 @@
+"""The cross-check on the built-in BR-400 cab (slow: a 10 000-DOF modal analysis each)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cabdyn.cli import main
+from cabdyn.pipeline import analyse, builtin_model_path
+
+pytestmark = pytest.mark.slow
+
+
+def test_br400_stiff_cab_limit():
+    # Issue requirement: E x 1e5 -> paired FE frequencies within 0.1 % of the lumped
+    # ones and MAC diagonal >= 0.999 (rigid-body limit of the FE model on its mounts).
+    c = analyse(builtin_model_path(), stiffness_scale=1e5).comparison
+    assert [p.fe for p in c.pairs] == list(range(6))
+    assert max(abs(p.frequency_error_pct) for p in c.pairs) < 0.1
+    assert min(p.mac for p in c.pairs) >= 0.999
+
+
+def test_br400_flexible_cab_pairs_all_mount_modes_below_the_rigid_bound():
+    result = analyse(builtin_model_path())
+    c = result.comparison
+    assert sorted(p.lumped for p in c.pairs) == list(range(6))
+    assert min(p.mac for p in c.pairs) > 0.8
+    # Rayleigh-Ritz: the k-th FE frequency never exceeds the k-th rigid-cab one.
+    fe = np.sort(c.fe_frequencies_hz)[:6]
+    assert np.all(fe <= c.lumped_frequencies_hz * (1 + 1e-9))
+    # Thesis Table 3.3: FE mass 623.18 kg; the model is built to match it within 1 %.
+    assert result.mass.mass_kg == pytest.approx(623.18, rel=0.01)
+
+
+def test_br400_run_writes_the_full_report(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert len(data["pairs"]) == 6
+    md = (out / "report.md").read_text()
+    for value in ("623.18", "8.32", "26.62", "12.20", "20.17"):  # thesis Tables 3.3-4.4
+        assert value in md
+    assert len(list((out / "modes").glob("*_sheet.png"))) >= 6
