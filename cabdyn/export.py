@@ -21,7 +21,9 @@ import numpy as np
 
 from cabdyn.render import ModeSet
 
-_CELL_TYPES = ("vertex", "line", "triangle", "quad")
+#: Cell types written; vertex cells (point masses) are left out: readers disagree on
+#: whether a polyvertex in a mixed XDMF topology carries a node count.
+_CELL_TYPES = ("line", "triangle", "quad")
 
 
 def _cells(modes: ModeSet) -> list[tuple[str, np.ndarray]]:
@@ -46,8 +48,9 @@ def field_name(modes: ModeSet, i: int) -> str:
 def write_xdmf(modes: ModeSet, path: str | Path) -> Path:
     """The XDMF time series (time = frequency) of every mode, data inline as XML.
 
-    The mesh is written once (a ``Mixed`` topology holding every cell type)
-    and each time step refers to it with an XInclude, as dolfin and meshio do.
+    The mesh is written once, in the first step (a ``Mixed`` topology holding
+    every cell type), and every later step includes it with an XInclude, as
+    dolfin does; ParaView and meshio read it as one time-dependent grid.
     """
     import xml.etree.ElementTree as ET
 
@@ -55,19 +58,22 @@ def write_xdmf(modes: ModeSet, path: str | Path) -> Path:
     pts = np.asarray(modes.points, float)
     root = ET.Element("Xdmf", Version="3.0")
     domain = ET.SubElement(root, "Domain")
-    mesh = ET.SubElement(domain, "Grid", Name="mesh", GridType="Uniform")
-    geometry = ET.SubElement(mesh, "Geometry", GeometryType="XYZ")
-    _data_item(geometry, pts)
-    topology, count = _mixed_topology(modes)
-    topo = ET.SubElement(mesh, "Topology", TopologyType="Mixed", NumberOfElements=str(count))
-    _data_item(topo, topology)
     series = ET.SubElement(domain, "Grid", Name="modes", GridType="Collection",
                            CollectionType="Temporal")
     include = "{http://www.w3.org/2001/XInclude}include"
-    pointer = 'xpointer(//Grid[@Name="mesh"]/*[self::Topology or self::Geometry])'
+    first = modes.stem(0)
+    pointer = f'xpointer(//Grid[@Name="{first}"]/*[self::Topology or self::Geometry])'
+    topology, count = _mixed_topology(modes)
     for i, t in enumerate(mode_times(modes.frequencies_hz)):
         step = ET.SubElement(series, "Grid", Name=modes.stem(i), GridType="Uniform")
-        ET.SubElement(step, include, xpointer=pointer)
+        if i == 0:  # the mesh lives in the first step; the others include it
+            topo = ET.SubElement(step, "Topology", TopologyType="Mixed",
+                                 NumberOfElements=str(count))
+            _data_item(topo, topology)
+            geometry = ET.SubElement(step, "Geometry", GeometryType="XYZ")
+            _data_item(geometry, pts)
+        else:
+            ET.SubElement(step, include, xpointer=pointer)
         ET.SubElement(step, "Time", Value=repr(float(t)))
         for name, values in _fields(modes, i).items():
             kind = "Vector" if values.ndim == 2 else "Scalar"
@@ -80,7 +86,7 @@ def write_xdmf(modes: ModeSet, path: str | Path) -> Path:
 
 
 #: XDMF mixed-topology type codes and whether a node count follows the code.
-_XDMF_MIXED = {"vertex": (1, True), "line": (2, True), "triangle": (4, False), "quad": (5, False)}
+_XDMF_MIXED = {"line": (2, True), "triangle": (4, False), "quad": (5, False)}
 
 
 def _mixed_topology(modes: ModeSet) -> tuple[np.ndarray, int]:

@@ -106,7 +106,8 @@ def box_modes():
     bulge[top, 1] = (np.sin(np.pi * pts[top, 0] / 1.6) * np.sin(np.pi * pts[top, 2] / 2.0))
     rotations = np.stack([np.tile([0.0, 0.0, 1.0], (len(pts), 1)), np.zeros_like(pts)])
     lines = quads[:2, :2]
-    return ModeSet(points=pts, cells=(("quad", quads), ("line", lines)),
+    vertex = np.array([[0]])  # a point mass: drawn and exported without its vertex cell
+    return ModeSet(points=pts, cells=(("quad", quads), ("line", lines), ("vertex", vertex)),
                    displacements=np.stack([roll, bulge]), rotations=rotations,
                    frequencies_hz=np.array([8.42, 31.0]), labels=("roll", "structural"),
                    numbers=np.array([3, 7]))

@@ -116,6 +116,27 @@ def test_xdmf_time_series_reads_back_with_frequencies_as_times(modes, tmp_path):
         np.testing.assert_allclose(data["rotation"], modes.rotations[k], rtol=1e-15)
 
 
+def test_xdmf_reads_in_vtk_as_one_time_dependent_grid(modes, tmp_path):
+    # ParaView opens .xdmf with VTK's XDMF reader: one unstructured grid whose time
+    # steps are the frequencies, with the mode's displacement at each step.
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
+    from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
+
+    reader = vtkXdmfReader()
+    reader.SetFileName(str(export.write_xdmf(modes, tmp_path / "modes.xdmf")))
+    reader.UpdateInformation()
+    times = reader.GetOutputInformation(0).Get(vtkStreamingDemandDrivenPipeline.TIME_STEPS())
+    np.testing.assert_allclose(times, modes.frequencies_hz)
+    reader.UpdateTimeStep(times[1])
+    grid = reader.GetOutputDataObject(0)
+    assert grid.GetClassName() == "vtkUnstructuredGrid"
+    assert grid.GetNumberOfPoints() == len(modes.points)
+    assert grid.GetNumberOfCells() == sum(len(c) for k, c in modes.cells if k != "vertex")
+    u = vtk_to_numpy(grid.GetPointData().GetArray("displacement"))
+    np.testing.assert_allclose(u, modes.displacements[1])
+
+
 def test_repeated_frequencies_give_strictly_increasing_times():
     t = export.mode_times(np.array([2.0, 5.0, 5.0, 5.0, 7.0]))
     assert np.all(np.diff(t) > 0)
