@@ -4,11 +4,12 @@ Every function is batched over elements and returns matrices in global axes,
 node-major DOF order ``[ux, uy, uz, rx, ry, rz]`` per node.
 
 * Quadrilateral: drilling membrane (Allman-type edge modes of Ibrahimbegovic,
-  Taylor & Wilson, Hughes-Brezzi penalty ``gamma = drilling * G``, full 2 x 2
-  integration) + MITC4 plate (Reissner-Mindlin, assumed transverse shear tied at
-  the edge midpoints).  Formulated on the mean plane; a warped element is tied
-  to its nodes by rigid links.
-* Triangle: Allman drilling membrane + DKT (Kirchhoff) plate.
+  Taylor & Wilson, 3 x 3 rule; Hughes-Brezzi penalty ``gamma = drilling * G`` at
+  the centre, default ``drilling = 1``) + MITC4 plate (Reissner-Mindlin,
+  assumed transverse shear tied at the edge midpoints).  Formulated on the
+  mean plane; a warped element is tied to its nodes by rigid links.
+* Triangle: Allman drilling membrane (penalty at the centroid, default
+  ``drilling = 1e-3``, see :data:`TRI_DRILLING`) + DKT (Kirchhoff) plate.
 * Mass: consistent (linear/bilinear interpolation of translations and
   rotations) or row-sum lumped; translational density ``rho t``, rotary
   inertia ``rho t^3 / 12`` per unit area about every axis (about the normal it
@@ -49,6 +50,16 @@ __all__ = [
     "tri_stiffness",
     "warp_ratio",
 ]
+
+#: Default Hughes-Brezzi penalty of the quadrilateral, ``gamma / G``.
+QUAD_DRILLING = 1.0
+#: Default penalty of the triangle.  A triangle mesh has about two elements per
+#: node, so the centroid constraints outnumber the drilling rotations and a
+#: penalty of order ``G`` stiffens the in-plane bending response (slender
+#: cantilever, 6 x 1 cells: 0.15 of the beam deflection at ``G``, 0.22 at
+#: ``1e-3 G``, 0.23 in the limit); ``1e-3 G`` keeps the equal-rotation mode
+#: stiff (``1e-3 G t A``) without that over-constraint.
+TRI_DRILLING = 1e-3
 
 #: Elements per batch: bounds the temporaries (about 20 MB per array).
 CHUNK = 4096
@@ -128,7 +139,7 @@ def quad_stiffness(
     E: np.ndarray,
     nu: np.ndarray,
     *,
-    drilling: float = 1.0,
+    drilling: float = QUAD_DRILLING,
 ) -> np.ndarray:
     """Stiffness matrices of 4-node flat shells in global axes.
 
@@ -161,11 +172,12 @@ def tri_stiffness(
     E: np.ndarray,
     nu: np.ndarray,
     *,
-    drilling: float = 1.0,
+    drilling: float = TRI_DRILLING,
 ) -> np.ndarray:
     """Stiffness matrices ``(n, 18, 18)`` of 3-node flat shells (Allman + DKT), global axes.
 
-    Parameters are as for :func:`quad_stiffness` with ``xyz : (n, 3, 3)``.
+    Parameters are as for :func:`quad_stiffness` with ``xyz : (n, 3, 3)``
+    and the penalty default :data:`TRI_DRILLING`.
     DKT is a Kirchhoff element: use it for ``t / L`` below about 1/20.
     """
     xyz = np.asarray(xyz, dtype=float)

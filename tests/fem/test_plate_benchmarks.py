@@ -35,13 +35,14 @@ FV32 = np.array([44.623, 130.03, 162.70, 246.05, 379.90, 391.44])
 
 
 def _modes(
-    coords, conn, t, fixed, count, *, drilling=1.0, lumped=False, sigma=None
+    coords, conn, t, fixed, count, *, drilling=None, lumped=False, sigma=None
 ) -> np.ndarray:
-    """Lowest ``count`` frequencies [Hz] of a uniform shell mesh."""
+    """Lowest ``count`` frequencies [Hz] of a uniform shell mesh (element default penalty)."""
     xyz = coords[conn]
     kfn, mfn = (quad_stiffness, quad_mass) if conn.shape[1] == 4 else (tri_stiffness, tri_mass)
     asm = Assembler(element_dofs(conn), 6 * len(coords))
-    k = asm.matrix(kfn(xyz, t, E, NU, drilling=drilling))
+    options = {} if drilling is None else {"drilling": drilling}
+    k = asm.matrix(kfn(xyz, t, E, NU, **options))
     m = asm.matrix(mfn(xyz, t, RHO, lumped))
     return solve_modes(k, m, count, fixed.ravel(), sigma=sigma).frequencies_hz
 
