@@ -283,10 +283,13 @@ def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, P
         charts[key] = plots.mac_heatmap(matrix[:, :n], stage / f"{key}.png",
                                         row_labels=lumped_names, col_labels=fe_names,
                                         highlight=pairs, title=title)
-    from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ
+    from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ, thesis_match
 
-    reference = ({"thesis lumped": THESIS_LUMPED_HZ, "thesis FE": THESIS_FE_HZ}
-                 if thesis else None)
+    reference = None
+    if thesis:  # each lumped mode beside the thesis mode of the same motion
+        k = thesis_match(result)
+        reference = {"thesis lumped": np.asarray(THESIS_LUMPED_HZ)[k],
+                     "thesis FE": np.asarray(THESIS_FE_HZ)[k]}
     charts["frequencies"] = plots.frequency_chart(
         c, stage / "frequencies.png", reference=reference,
         labels=list(result.lumped_modes.dominant))
