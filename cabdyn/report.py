@@ -47,20 +47,36 @@ THESIS_SHAPES = np.array([
 
 
 def thesis_match(result: CrossCheck) -> np.ndarray:
-    """For each lumped mode, the thesis mode (index into the thesis tables) it matches.
+    """For each lumped mode of ``result``, the thesis mode (index into the thesis tables)
+    of the same motion (see :func:`match_to_thesis`)."""
+    return match_to_thesis(result.lumped_modes.shapes, result.lumped.body)
 
-    One-to-one by the mass-weighted MAC of the mode shapes with the thesis's
-    Table 4.1 eigenvectors, so that rows compare like motions even when the
-    order of close modes differs.
+
+def match_to_thesis(shapes: np.ndarray, body) -> np.ndarray:
+    """One-to-one match of lumped mode shapes with the thesis's Table 4.1 eigenvectors.
+
+    By the mass-weighted MAC (weight: the body's mass matrix about its
+    centroid), so that rows compare like motions even when close modes come in
+    another order.
+
+    Parameters
+    ----------
+    shapes : (6, 6) float
+        Lumped mode shapes (columns), DOF order ``[x, y, z, rx, ry, rz]``.
+    body : lumped.model.RigidBody
+
+    Returns
+    -------
+    (6,) int
+        Thesis mode index for each lumped mode.
     """
     from scipy.optimize import linear_sum_assignment
 
     from cabdyn.crosscheck import weighted_mac
     from lumped.assembly import mass_matrix
 
-    W = mass_matrix(result.lumped.body)
-    rows, cols = linear_sum_assignment(-weighted_mac(result.lumped_modes.shapes,
-                                                     THESIS_SHAPES, W))
+    W = mass_matrix(body)
+    rows, cols = linear_sum_assignment(-weighted_mac(shapes, THESIS_SHAPES, W))
     out = np.empty(len(rows), dtype=int)
     out[rows] = cols
     return out

@@ -78,3 +78,18 @@ def test_builtin_model_path_is_in_the_meshes_package():
     assert path.name == "cab.toml"
     assert path.parent.name == "br400"
     assert path.parent.parent.name == "meshes"
+
+
+def test_thesis_lumped_model_matches_the_thesis_modes_in_order():
+    # The lumped BR-400 model (parameters recovered by fitting thesis Table 4.1) has its
+    # modes in the thesis's order: lateral, pitch+bounce, roll, yaw, longitudinal,
+    # pitch+longitudinal, so the match must be the identity.
+    from lumped.loader import builtin_model_path, load_model
+    from lumped.modes import undamped_modes
+
+    model = load_model(builtin_model_path())
+    match = report.match_to_thesis(undamped_modes(model).shapes, model.body)
+    assert list(match) == [0, 1, 2, 3, 4, 5]
+    # Swapping two modes swaps the match.
+    shapes = undamped_modes(model).shapes[:, [0, 2, 1, 3, 4, 5]]
+    assert list(report.match_to_thesis(shapes, model.body)) == [0, 2, 1, 3, 4, 5]
