@@ -91,7 +91,9 @@ def jacobian(dnat: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return jac, inv, det
 
 
-def _membrane_at(local: np.ndarray, pts: np.ndarray, w: np.ndarray):
+def _membrane_at(
+    local: np.ndarray, pts: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     shape, dnat = bilinear(pts)
     _, inv, det = jacobian(dnat, local)
     grad = np.einsum("cpsr,pkr->cpks", inv, dnat)
@@ -100,7 +102,9 @@ def _membrane_at(local: np.ndarray, pts: np.ndarray, w: np.ndarray):
     return shape, grad, edge_grad, det * w
 
 
-def quad_membrane(local, thickness, E, nu, drilling: float) -> np.ndarray:
+def quad_membrane(
+    local: np.ndarray, thickness: np.ndarray, E: np.ndarray, nu: np.ndarray, drilling: float
+) -> np.ndarray:
     """Membrane stiffness ``(n, 12, 12)``, DOF ``(u, v, theta_z)`` per node.
 
     Strain energy with the 3 x 3 rule (exact on parallelograms; 2 x 2 would
@@ -131,7 +135,9 @@ def _tying_rows(local: np.ndarray, point: tuple[float, float], r: int) -> np.nda
     return rows.reshape(-1, 12)
 
 
-def mitc4_plate(local, thickness, E, nu) -> np.ndarray:
+def mitc4_plate(
+    local: np.ndarray, thickness: np.ndarray, E: np.ndarray, nu: np.ndarray
+) -> np.ndarray:
     """Plate stiffness ``(n, 12, 12)``, DOF ``(w, theta_x, theta_y)`` per node."""
     n = local.shape[0]
     pts, w = gauss_2x2()

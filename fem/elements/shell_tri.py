@@ -51,7 +51,9 @@ def tri_geometry(local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return area, grad
 
 
-def allman_membrane(local, thickness, E, nu, drilling: float) -> np.ndarray:
+def allman_membrane(
+    local: np.ndarray, thickness: np.ndarray, E: np.ndarray, nu: np.ndarray, drilling: float
+) -> np.ndarray:
     """Membrane stiffness ``(n, 9, 9)``, DOF ``(u, v, theta_z)`` per node."""
     lam, w = area_coordinates()
     area, grad_l = tri_geometry(local)
@@ -96,7 +98,9 @@ def _dkt_rotation_map(local: np.ndarray) -> np.ndarray:
     return np.concatenate([np.broadcast_to(corner, (n, 3, 2, 9)), mid], axis=1)
 
 
-def dkt_plate(local, thickness, E, nu) -> np.ndarray:
+def dkt_plate(
+    local: np.ndarray, thickness: np.ndarray, E: np.ndarray, nu: np.ndarray
+) -> np.ndarray:
     """DKT bending stiffness ``(n, 9, 9)``, DOF ``(w, theta_x, theta_y)`` per node."""
     lam, w = area_coordinates()
     area, grad_l = tri_geometry(local)

@@ -149,6 +149,18 @@ def test_fv16_cantilevered_plate(kind, distortion):
     np.testing.assert_allclose(f, FV16, rtol=0.015)
 
 
+@pytest.mark.parametrize("kind", KINDS)
+def test_fv16_in_arbitrary_orientation(kind):
+    # The same plate rotated and shifted in space, clamped in all 6 global DOF:
+    # the frequencies must not change (rounding and eigensolver tolerance only).
+    coords, conn = _square(kind, 8, 0.3)
+    fixed = _cantilever(coords)
+    q, _ = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))
+    moved = coords @ q.T + np.array([2.0, -1.0, 3.0])
+    np.testing.assert_allclose(_modes(moved, conn, 0.05, fixed, 6),
+                               _modes(coords, conn, 0.05, fixed, 6), rtol=1e-9)
+
+
 def test_fv16_lumped_mass():
     coords, conn = _square("quad", 24)
     f = _modes(coords, conn, 0.05, _cantilever(coords), 6, lumped=True)

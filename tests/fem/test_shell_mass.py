@@ -95,8 +95,6 @@ def test_lumped_mass_is_diagonal_with_exact_total(kind):
     rr = r.T @ m @ r
     # Row sums of positive shape functions: each translation carries rho t A exactly.
     np.testing.assert_allclose(np.diag(rr)[:3], RHO * T * A * B, rtol=1e-13)
-    # Rotary inertia per node is isotropic, so the rotational block is
-    # sum (int N_a dA) rho t^3/12 I in addition to the nodal point masses.
 
 
 def test_mass_areas_match_polygon_area():
