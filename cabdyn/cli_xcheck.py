@@ -44,6 +44,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--thesis", action=argparse.BooleanOptionalAction, default=None,
                    help="show the thesis's BR-400 values in the report (default: only for "
                         "the built-in cab)")
+    p.add_argument("--no-limit", action="store_true",
+                   help="skip the stiff-cab limit (the model with its moduli x 1e5) in the "
+                        "report")
     _common(p, threshold=False)
     p.set_defaults(handler=run_run)
 
@@ -157,12 +160,13 @@ def run_run(args: argparse.Namespace) -> int:
     """``cabdyn run [FILE] --out DIR``."""
     import time
 
-    from cabdyn.pipeline import run
+    from cabdyn.pipeline import LIMIT_SCALE, run
     from cabdyn.progress import stderr_progress
 
     start = time.monotonic()
     result, written = run(args.model, args.out, stiffness_scale=args.stiffen, gif=args.gif,
-                          thesis=args.thesis, progress=stderr_progress())
+                          thesis=args.thesis, progress=stderr_progress(),
+                          limit_scale=None if args.no_limit else LIMIT_SCALE)
     print(comparison_table(result))
     print(f"{len(written.files)} files in {written.out} ({time.monotonic() - start:.1f} s); "
           f"report: {Path(written.out) / 'report.html'}")

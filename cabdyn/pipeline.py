@@ -37,6 +37,10 @@ MAX_FE_MODES = 192
 #: The search also stops once the FE modes reach this multiple of the highest
 #: lumped frequency.
 BAND = 2.0
+#: Stiffness factor of the stiff-cab limit shown in a run's report, and the FE
+#: modes computed for it.
+LIMIT_SCALE = 1e5
+LIMIT_MODES = 12
 #: Structural modes rendered in a run besides the paired (mount) modes.
 STRUCTURAL_RENDERED = 2
 _STEPS = 6
@@ -211,6 +215,7 @@ def write_outputs(
     thesis: bool = False,
     gif: bool = False,
     render_indices: np.ndarray | None = None,
+    limit: CrossCheck | None = None,
     progress: Progress = no_progress,
 ) -> RunResult:
     """Write results JSON, charts, mode images, ParaView files and the report.
@@ -227,13 +232,19 @@ def write_outputs(
         Also write an animated GIF per rendered mode.
     render_indices : (k,) int, optional
         FE modes to render (default :meth:`CrossCheck.rendered_modes`).
+    limit : CrossCheck, optional
+        The stiff-cab limit (:func:`stiff_limit`), reported beside the result.
     progress : callable
     """
     from cabdyn import export, plots, render, report
 
     out = Path(out)
     with staged_directory(out) as stage:
-        (stage / "results.json").write_text(dump_json(result.as_dict()) + "\n")
+        data = result.as_dict()
+        if limit is not None:
+            data["stiff_limit"] = limit.comparison.as_dict() | {
+                "stiffness_scale": limit.stiffness_scale}
+        (stage / "results.json").write_text(dump_json(data) + "\n")
         charts = _charts(result, stage, plots, thesis)
         progress(4, _STEPS, "rendering mode shapes")
         idx = result.rendered_modes() if render_indices is None else render_indices
@@ -245,7 +256,8 @@ def write_outputs(
         export.write_xdmf(every, stage / "paraview" / "modes.xdmf")
         export.write_vtu(every, stage / "paraview" / "modes.vtu")
         report.write_reports(result, stage, charts=charts,
-                             images=[p.relative_to(stage) for p in images], thesis=thesis)
+                             images=[p.relative_to(stage) for p in images], thesis=thesis,
+                             limit=limit)
         files = tuple(sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file()))
         progress(_STEPS, _STEPS, "done")
     return RunResult(out, files)
@@ -296,19 +308,51 @@ def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, P
     return {k: v.relative_to(stage) for k, v in charts.items()}
 
 
+def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
+    """The same cross-check with the cab ``scale`` times stiffer (the rigid-cab limit).
+
+    Only the lowest modes are needed: the mount modes come first once the cab's
+    own modes have moved up by ``sqrt(scale)``.
+    """
+    return analyse(result.model, stiffness_scale=scale, count=LIMIT_MODES,
+                   threshold=result.comparison.threshold)
+
+
 def run(
     source: str | Path | None,
     out: str | Path,
     *,
     stiffness_scale: float = 1.0,
+    limit_scale: float | None = LIMIT_SCALE,
     gif: bool = False,
     thesis: bool | None = None,
     progress: Progress = no_progress,
 ) -> tuple[CrossCheck, RunResult]:
-    """The whole pipeline on ``source`` (the built-in BR-400 cab when ``None``)."""
+    """The whole pipeline on ``source`` (the built-in BR-400 cab when ``None``).
+
+    Parameters
+    ----------
+    source : path or None
+        FE model file; ``None`` for the built-in BR-400 cab.
+    out : path
+        Output directory (written all or nothing).
+    stiffness_scale : float
+        Factor on the cab's moduli for the main analysis.
+    limit_scale : float or None
+        Also run the stiff-cab limit with this factor and show it in the report
+        (skipped when ``None`` or when the main analysis is already scaled).
+    gif : bool
+    thesis : bool or None
+        Thesis values in the report; default: only for the built-in cab.
+    progress : callable
+    """
     builtin = source is None
     path = builtin_model_path() if builtin else Path(source)
     result = analyse(path, stiffness_scale=stiffness_scale, progress=progress)
+    limit = None
+    if limit_scale and stiffness_scale == 1.0:
+        progress(3, _STEPS, f"stiff-cab limit (E x {limit_scale:g})")
+        limit = stiff_limit(result, limit_scale)
     files = write_outputs(result, out, thesis=builtin if thesis is None else thesis, gif=gif,
-                          progress=progress)
+                          limit=limit, progress=progress)
     return result, files

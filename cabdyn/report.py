@@ -199,6 +199,30 @@ def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
             table(headers, rows)]
 
 
+def limit_section(result: CrossCheck, limit: CrossCheck) -> list[Block]:
+    """The stiff-cab limit beside the modelled cab: what the cab's flexibility does."""
+    c, cl = result.comparison, limit.comparison
+    flex = {p.lumped: p for p in c.pairs}
+    rows = []
+    for p in cl.pairs:
+        f_limit = cl.fe_frequencies_hz[p.fe]
+        q = flex.get(p.lumped)
+        f_flex = c.fe_frequencies_hz[q.fe] if q is not None else float("nan")
+        rows.append((str(p.lumped + 1), result.lumped_modes.dominant[p.lumped],
+                     _f(cl.lumped_frequencies_hz[p.lumped], 3), _f(f_limit, 3),
+                     _f(p.frequency_error_pct, 3), _f(p.mac, 4), _f(f_flex, 3),
+                     _f(100 * (f_flex - f_limit) / f_limit, 1)))
+    return [heading("Stiff-cab limit"),
+            paragraph(f"The same FE model with every Young's and shear modulus multiplied by "
+                      f"{limit.stiffness_scale:g}: its own modes move up by "
+                      f"{np.sqrt(limit.stiffness_scale):.0f} times and the mount modes tend "
+                      f"to those of the rigid cab, which checks the FE-to-lumped chain. The "
+                      f"last column is the effect of the modelled cab's flexibility on each "
+                      f"mount mode: 100 (f_FE - f_limit) / f_limit."),
+            table(("lumped mode", "dominant", "lumped [Hz]", "FE, stiff cab [Hz]",
+                   "error [%]", "MAC", "FE, as modelled [Hz]", "flexibility [%]"), rows)]
+
+
 def fe_modes_section(result: CrossCheck) -> list[Block]:
     """Every computed FE mode: frequency, rigid fraction, label, role."""
     c = result.comparison
@@ -217,7 +241,7 @@ def fe_modes_section(result: CrossCheck) -> list[Block]:
 
 
 def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[Path],
-                 thesis: bool) -> list[Block]:
+                 thesis: bool, limit: CrossCheck | None = None) -> list[Block]:
     """The report's content."""
     name = Path(str(result.model.source or result.model.mesh.source)).name
     blocks = [heading(f"Cab cross-check: {name}"),
@@ -227,6 +251,8 @@ def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[P
     blocks += mass_section(result, thesis)
     blocks += lumped_section(result, thesis)
     blocks += comparison_section(result, thesis)
+    if limit is not None:
+        blocks += limit_section(result, limit)
     for key, caption in (("frequencies", "Paired frequencies"), ("mac", "MAC (lumped x FE)"),
                          ("weighted_mac", "Mass-weighted MAC"),
                          ("energy_share", "Energy share of the lumped modes in the FE modes")):
@@ -297,9 +323,10 @@ def to_html(blocks: Sequence[Block], root: Path) -> str:
 
 
 def write_reports(result: CrossCheck, root: Path, *, charts: dict[str, Path],
-                  images: Sequence[Path], thesis: bool = False) -> tuple[Path, Path]:
+                  images: Sequence[Path], thesis: bool = False,
+                  limit: CrossCheck | None = None) -> tuple[Path, Path]:
     """Write ``report.html`` and ``report.md`` into ``root`` (images already there)."""
-    blocks = build_blocks(result, charts, images, thesis)
+    blocks = build_blocks(result, charts, images, thesis, limit)
     md = root / "report.md"
     md.write_text(to_markdown(blocks))
     page = root / "report.html"

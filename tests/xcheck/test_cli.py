@@ -100,3 +100,9 @@ def test_run_writes_everything_or_nothing(box_model, tmp_path, capsys, monkeypat
     assert (out / "paraview" / "modes.xdmf").is_file()
     assert "report.html" in captured.out
     assert "rendering modes" in captured.err  # progress on stderr
+    # The run includes the stiff-cab limit (E x 1e5): 0.1 % and MAC 0.999 as required.
+    limit = json.loads((out / "results.json").read_text())["stiff_limit"]
+    assert limit["stiffness_scale"] == 1e5
+    assert max(abs(p["frequency_error_pct"]) for p in limit["pairs"]) < 0.1
+    assert min(p["mac"] for p in limit["pairs"]) >= 0.999
+    assert "Stiff-cab limit" in (out / "report.md").read_text()
