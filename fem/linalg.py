@@ -15,6 +15,13 @@ directly, so that each Lanczos step costs one forward and one backward
 substitution and no re-check of the matrix; the factor is released when the
 returned ``solve`` is garbage-collected.
 
+Threads: PARDISO runs on MKL's OpenMP pool while the Lanczos iteration between
+two solves runs on numpy/scipy's OpenBLAS pool; both pools busy-wait, and on a
+few cores they oversubscribe them (FV16 on 64 x 64, 2 cores: 9.9 s with both
+pools at 2 threads, 2.7 s with OpenBLAS at 1).  While any PARDISO factor is
+alive, OpenBLAS is therefore limited to one thread (through ``threadpoolctl``);
+the previous limits come back when the last factor is released.
+
 References
 ----------
 O. Schenk, K. Gaertner, "Solving unsymmetric sparse systems of linear equations
@@ -142,7 +149,8 @@ class _PardisoFactor:
                 raise FactorizationError(
                     f"matrix is numerically singular ({perturbed} perturbed pivots)"
                 ) from None
-        weakref.finalize(self, _release, self._solver, self._ia, self._ja, self._data)
+        _OPENBLAS_GUARD.acquire()
+        weakref.finalize(self, _release_factor, self._solver, self._ia, self._ja, self._data)
 
     def _factor(self, mtype: int) -> None:
         self._solver.pt[:] = 0
@@ -191,6 +199,37 @@ class _PardisoFactor:
         b = np.asarray(b, dtype=np.float64)
         rhs = np.asfortranarray(b.reshape(self.n, -1))
         return np.ascontiguousarray(self._call(_SOLVE, rhs)).reshape(b.shape)
+
+
+class _OpenBlasGuard:
+    """Limit OpenBLAS to one thread while at least one PARDISO factor is alive."""
+
+    def __init__(self) -> None:
+        self._live = 0
+        self._limiter = None
+
+    def acquire(self) -> None:
+        self._live += 1
+        if self._live == 1:
+            try:
+                from threadpoolctl import ThreadpoolController
+            except ImportError:  # pragma: no cover - optional
+                return
+            self._limiter = ThreadpoolController().select(internal_api="openblas").limit(limits=1)
+
+    def release(self) -> None:
+        self._live -= 1
+        if self._live == 0 and self._limiter is not None:
+            self._limiter.restore_original_limits()
+            self._limiter = None
+
+
+_OPENBLAS_GUARD = _OpenBlasGuard()
+
+
+def _release_factor(solver, ia: np.ndarray, ja: np.ndarray, data: np.ndarray) -> None:
+    _release(solver, ia, ja, data)
+    _OPENBLAS_GUARD.release()
 
 
 def _release(solver, ia: np.ndarray, ja: np.ndarray, data: np.ndarray) -> None:

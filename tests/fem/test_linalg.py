@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -61,3 +63,19 @@ def test_forced_backend(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("CABDYN_SOLVER", "nope")
     with pytest.raises(ValueError, match="not available"):
         default_backend()
+
+
+@pytest.mark.skipif("pardiso" not in BACKENDS, reason="PARDISO not installed")
+def test_openblas_limited_while_pardiso_factor_lives() -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def openblas_threads() -> list[int]:
+        info = threadpoolctl.threadpool_info()
+        return [i["num_threads"] for i in info if i["internal_api"] == "openblas"]
+
+    before = openblas_threads()
+    solve = factorize(_laplacian_2d(4, 0.0), "pardiso")
+    assert all(n == 1 for n in openblas_threads())
+    del solve
+    gc.collect()
+    assert openblas_threads() == before
