@@ -22,13 +22,15 @@ iteration with Rayleigh-Ritz, and re-factorises at ``sigma = -lam_1`` (at most
 Zero modes
 ----------
 A mode counts as a zero (rigid-body or mechanism) mode when its frequency is
-below ``max(zero_tol_hz, 10 f_floor)``, ``f_floor = sqrt(eps max(diag K /
-diag M)) / (2 pi)`` being the size of rounding-level eigenvalues (2e-4 Hz
-for ``diag K / diag M = 1e10``; only meshes far finer than their section
-sizes push it above the 1e-3 Hz default).  Computed zero modes of the test
-frames come out at 1e-5 Hz; negative rounding values are clipped to 0 Hz in
-``frequencies_hz``.  :func:`mechanism_report` names the nodes of zero modes
-beyond the rigid-body ones.
+below ``zero_tol_hz`` (default 1e-3 Hz).  Computed rigid-body modes of the
+test frames and plates come out near 1e-5 Hz.  Rounding puts them at about
+``sqrt(eps * diag K / diag M) / (2 pi)`` at worst, which exceeds 1e-3 Hz only
+for meshes far finer than their section sizes (measured 5e-3 Hz on a beam of
+1 mm elements with a 20 x 10 mm section); raise the tolerance there.
+Zero modes are reported as 0 Hz in ``frequencies_hz``; ``eigenvalues`` keeps
+the computed rounding-level values.
+:func:`mechanism_report` names the nodes of zero modes beyond the rigid-body
+ones.
 """
 
 from __future__ import annotations
@@ -47,7 +49,6 @@ from fem.linalg import Solve, factorize
 SHIFT_FACTOR = 1e-8  # first shift: -SHIFT_FACTOR * median(diag K / diag M) on free DOFs
 SHIFT_OF_LOWEST = 1.0  # final shift: -SHIFT_OF_LOWEST * (estimated lowest elastic eigenvalue)
 SHIFT_ROUNDS = 3  # at most this many re-factorisations to place the shift
-ZERO_FLOOR_FACTOR = 10.0  # zero tolerance >= this times the rounding floor
 DENSE_LIMIT = 400  # at most this many free DOFs: dense generalized eigensolver
 
 
@@ -58,9 +59,9 @@ class ModalResult:
     Attributes
     ----------
     frequencies_hz : (k,) float [Hz]
-        Ascending; zero modes included (rounding negatives clipped to 0).
+        Ascending; zero modes included, reported as exactly 0.
     eigenvalues : (k,) float [rad^2/s^2]
-        ``omega^2`` as computed (may be slightly negative for zero modes).
+        ``omega^2`` as computed (rounding-level, possibly negative, for zero modes).
     shapes : (ndof, k) float
         Full length (zeros on constrained DOFs), mass-normalised:
         ``shapes.T @ M @ shapes = I``.
@@ -116,15 +117,6 @@ def default_shift(K: sp.spmatrix, M: sp.spmatrix) -> float:
     if not np.any(ok):
         return -1.0
     return -SHIFT_FACTOR * float(np.median(dk[ok] / dm[ok]))
-
-
-def _rounding_floor_hz(K: sp.spmatrix, M: sp.spmatrix) -> float:
-    """Frequency of rounding-level eigenvalues, ``sqrt(eps max(diag K / diag M)) / (2 pi)``."""
-    dk = K.diagonal()
-    dm = M.diagonal()
-    ok = (dm > 0) & (dk > 0)
-    ratio = float(np.max(dk[ok] / dm[ok])) if np.any(ok) else 0.0
-    return float(np.sqrt(np.finfo(float).eps * ratio) / (2 * np.pi))
 
 
 def _factor(K: sp.csr_matrix, M: sp.csr_matrix, sigma: float, backend: str | None) -> Solve:
@@ -203,9 +195,12 @@ def _solve_free(
         return (*_sparse_modes(K, M, count, _factor(K, M, sigma, backend), sigma), sigma)
     sigma = default_shift(K, M)
     solve = _factor(K, M, sigma, backend)
+    # Ritz values below this are near-null (rigid, mechanism, or far below the
+    # mesh's scale: 1e-13 of its top eigenvalue is ~500 times rounding level)
+    floor = max(zero_lam, 1e-13 * abs(sigma) / SHIFT_FACTOR)
     for _ in range(SHIFT_ROUNDS):
         ritz = _ritz_estimate(K, M, solve, min(n, 12))
-        new = _refine_shift(ritz, sigma, max(zero_lam, 1e-4 * abs(sigma)))
+        new = _refine_shift(ritz, sigma, floor)
         if 1 / 3 < new / sigma < 3.0:
             break
         sigma, solve = new, _factor(K, M, new, backend)
@@ -247,8 +242,7 @@ def solve_modes(
         Shift (negative); default: placed at minus the estimated lowest
         elastic eigenvalue (module docstring).
     zero_tol_hz : float [Hz]
-        Frequencies below this count as zero modes (raised to 10 times the
-        rounding floor if that is larger; the value used is returned).
+        Frequencies below this count as zero modes.
     backend : str, optional
         Factorisation backend for :func:`fem.linalg.factorize`.
 
@@ -275,7 +269,6 @@ def solve_modes(
     kf = K[idx][:, idx]
     mf = M[idx][:, idx]
     count = min(int(count), idx.size)
-    zero_tol_hz = max(zero_tol_hz, ZERO_FLOOR_FACTOR * _rounding_floor_hz(kf, mf))
     zero_lam = (2 * np.pi * zero_tol_hz) ** 2
     lam, x, sigma = _solve_free(kf, mf, count, sigma, zero_lam, backend)
     order = np.argsort(lam)
@@ -284,7 +277,9 @@ def solve_modes(
     shapes = np.zeros((n, x.shape[1]))
     shapes[idx] = x
     freq = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
-    zero = int(np.sum(freq < zero_tol_hz))
+    zero = freq < zero_tol_hz
+    freq[zero] = 0.0  # rounding-level values (~1e-5 Hz) carry no information
+    zero = int(np.sum(zero))
     return ModalResult(freq, lam, shapes, zero, float(sigma), float(zero_tol_hz))
 
 

@@ -39,7 +39,9 @@ def test_free_chain_matches_dense(n_nodes: int) -> None:
     res = solve_modes(K, M, 16)
     ref = _dense_freqs(K, M)[:16]
     assert res.zero_modes == 6
-    assert np.all(res.frequencies_hz[:6] < 1e-3)
+    assert np.all(res.frequencies_hz[:6] == 0.0)  # zero modes are reported as 0 Hz
+    # computed zero eigenvalues are at rounding level relative to the spectrum
+    assert np.all(np.abs(res.eigenvalues[:6]) < 1e-9 * res.eigenvalues[6])
     # both are backward-stable double-precision solvers: agreement to ~1e-10 relative
     np.testing.assert_allclose(res.frequencies_hz[6:], ref[6:], rtol=1e-8)
     np.testing.assert_allclose(res.shapes.T @ M @ res.shapes, np.eye(16), atol=1e-8)
