@@ -87,14 +87,14 @@ def _fraction(text: str) -> float:
     return value
 
 
-def _analyse(args: argparse.Namespace, progress: Any = None):
+def _analyse(args: argparse.Namespace):
     from cabdyn.crosscheck import RIGID_THRESHOLD
     from cabdyn.pipeline import analyse
-    from cabdyn.progress import no_progress
+    from cabdyn.progress import stderr_progress
 
     threshold = getattr(args, "threshold", None) or RIGID_THRESHOLD
     return analyse(args.model, stiffness_scale=args.stiffen, threshold=threshold,
-                   progress=progress or no_progress)
+                   progress=stderr_progress())
 
 
 def run_compare(args: argparse.Namespace) -> int:

@@ -37,6 +37,16 @@ def test_compare_stiffened_pairs_the_first_six_modes(box_model, capsys):
     assert max(abs(p["frequency_error_pct"]) for p in data["pairs"]) < 0.1
 
 
+def test_compare_threshold_option_restricts_the_pairing(box_model, capsys):
+    # With a threshold above every flexible mode's rigid fraction, nothing can be paired.
+    assert main(["compare", str(box_model), "--json", "--threshold", "0.999"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["rigid_threshold"] == 0.999
+    eligible = [j for j, f in enumerate(data["rigid_fraction"]) if f > 0.999]
+    assert {p["fe"] for p in data["pairs"]} <= set(eligible)
+    assert len(data["structural_modes"]) == len(data["fe_frequencies_hz"]) - len(eligible)
+
+
 def test_compare_table_output(box_model, capsys):
     assert main(["compare", str(box_model)]) == 0
     out = capsys.readouterr().out
