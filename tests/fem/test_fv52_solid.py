@@ -63,11 +63,12 @@ def solid_fixed(model: SolidModel, support: str) -> np.ndarray:
     )
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=1)  # a 24 x 24 x 6 model holds several hundred MB
 def solid(kind: str, n: int, nz: int) -> SolidModel:
     return assemble_solid(box_mesh((A, A, T), (n, n, nz), kind), E, NU, RHO, kind)
 
 
+@lru_cache(maxsize=32)
 def solid_modes(kind: str, n: int, nz: int, support: str, count: int = 12):
     """(frequencies [Hz], uz kinetic-energy fraction) of the lowest modes."""
     model = solid(kind, n, nz)
@@ -125,7 +126,8 @@ def test_hard_support_matches_nafems_bending() -> None:
     freqs, uz = solid_modes("hex2", 8, 2, "hard", count=8)
     bending, _ = split(freqs, uz)
     # Measured: the converged 3-D solution lies +0.16 / +0.38 / +0.56 / -0.15 % from the
-    # (Mindlin-plate) NAFEMS figures and this mesh adds at most +0.42 % (modes 1-6): 1 %.
+    # (Mindlin-plate) NAFEMS figures and this mesh adds +0.05 to +0.70 %; the largest
+    # deviation here is +0.79 % (f4): 1 %.
     np.testing.assert_allclose(bending[:6], NAFEMS_BENDING, rtol=1e-2)
 
 
