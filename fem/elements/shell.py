@@ -101,7 +101,8 @@ def _density_blocks(t: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 def _consistent(shape_int: np.ndarray, dens: np.ndarray) -> np.ndarray:
     n, k, _ = shape_int.shape
-    m = np.einsum("cab,ij,ci->caibj", shape_int, np.eye(6), dens)
+    blocks = dens[:, :, None] * np.eye(6)  # diag(dens) per element
+    m = shape_int[:, :, None, :, None] * blocks[:, None, :, None, :]
     return m.reshape(n, 6 * k, 6 * k)
 
 

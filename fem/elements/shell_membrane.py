@@ -94,10 +94,9 @@ def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.n
 
 
 def _edge_derivatives(edge_grad, au, av):
-    ux = np.einsum("cqm,cma->cqa", edge_grad[..., 0], au)
-    uy = np.einsum("cqm,cma->cqa", edge_grad[..., 1], au)
-    vx = np.einsum("cqm,cma->cqa", edge_grad[..., 0], av)
-    vy = np.einsum("cqm,cma->cqa", edge_grad[..., 1], av)
+    gx, gy = edge_grad[..., 0], edge_grad[..., 1]
+    ux, uy = np.matmul(gx, au), np.matmul(gy, au)
+    vx, vy = np.matmul(gx, av), np.matmul(gy, av)
     return ux, uy, vx, vy
 
 

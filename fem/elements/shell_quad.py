@@ -81,7 +81,7 @@ def jacobian(dnat: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarra
     jac, inv : (n, p, 2, 2) float
     det : (n, p) float [m^2]
     """
-    jac = np.einsum("pkr,cks->cprs", dnat, local)
+    jac = np.matmul(dnat.transpose(0, 2, 1)[None], local[:, None])
     det = jac[..., 0, 0] * jac[..., 1, 1] - jac[..., 0, 1] * jac[..., 1, 0]
     inv = np.empty_like(jac)
     inv[..., 0, 0] = jac[..., 1, 1] / det
@@ -96,10 +96,15 @@ def _membrane_at(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     shape, dnat = bilinear(pts)
     _, inv, det = jacobian(dnat, local)
-    grad = np.einsum("cpsr,pkr->cpks", inv, dnat)
-    edge_grad = np.einsum("cpsr,pkr->cpks", inv, edge_functions_grad(pts))
+    grad = cartesian(inv, dnat)
+    edge_grad = cartesian(inv, edge_functions_grad(pts))
     shape = np.broadcast_to(shape, (local.shape[0], *shape.shape))
     return shape, grad, edge_grad, det * w
+
+
+def cartesian(inv: np.ndarray, dnat: np.ndarray) -> np.ndarray:
+    """Cartesian gradients ``(n, p, k, 2)`` from natural ones ``(p, k, 2)`` and ``J^-1``."""
+    return np.matmul(dnat[None], np.swapaxes(inv, -1, -2))
 
 
 def quad_membrane(
@@ -143,7 +148,7 @@ def mitc4_plate(
     pts, w = gauss_2x2()
     _, dnat = bilinear(pts)
     _, inv, det = jacobian(dnat, local)
-    grad = np.einsum("cpsr,pkr->cpks", inv, dnat)
+    grad = cartesian(inv, dnat)
     bend = np.zeros((n, 4, 3, 4, 3))
     bend[:, :, 0, :, 2] = grad[..., 0]
     bend[:, :, 1, :, 1] = -grad[..., 1]
@@ -155,7 +160,7 @@ def mitc4_plate(
                   + (1 + eta)[None, :, None] * _tying_rows(local, (0.0, 1.0), 0)[:, None])
     e_eta = 0.5 * ((1 - xi)[None, :, None] * _tying_rows(local, (-1.0, 0.0), 1)[:, None]
                    + (1 + xi)[None, :, None] * _tying_rows(local, (1.0, 0.0), 1)[:, None])
-    shear = np.einsum("cpsr,cprj->cpsj", inv, np.stack([e_xi, e_eta], axis=2))
+    shear = np.matmul(inv, np.stack([e_xi, e_eta], axis=2))
     db = E * thickness**3 / (12.0 * (1.0 - nu**2))
     dmat = np.zeros((n, 3, 3))
     dmat[:, 0, 0] = dmat[:, 1, 1] = db
