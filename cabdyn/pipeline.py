@@ -89,10 +89,12 @@ class CrossCheck:
         n = self.model.n_nodes
         shapes = self.fe_modes.shapes[:, idx].T.reshape(len(idx), n, 6)
         cells = tuple((b.type, b.conn) for b in self.model.mesh.blocks)
+        rf = self.comparison.rigid_fraction
         return ModeSet(points=self.model.coords, cells=cells,
                        displacements=shapes[:, :, :3], rotations=shapes[:, :, 3:],
                        frequencies_hz=self.fe_modes.frequencies_hz[idx],
-                       labels=tuple(self.fe_labels[i] for i in idx), numbers=idx + 1,
+                       labels=tuple(f"{self.fe_labels[i]} (rigid {100 * rf[i]:.0f} %)"
+                                    for i in idx), numbers=idx + 1,
                        axes=self.model.axes)
 
     def rendered_modes(self, structural: int = STRUCTURAL_RENDERED) -> np.ndarray:
