@@ -229,14 +229,19 @@ def test_thick_plate_approaches_mindlin():
     assert f < 0.975 * navier(10, 10, 1.0, 1)[0]
 
 
-def test_drilling_penalty_barely_moves_in_plane_frequencies():
-    coords, conn, fixed = _tapered("quad", 16)
-    f = np.array([_modes(coords, conn, 0.05, fixed, 6, drilling=g) for g in (1e-3, 1e-1, 1, 10)])
+@pytest.mark.parametrize(
+    ("kind", "penalties"),
+    [("quad", (1e-3, 1e-1, 1.0, 10.0)), ("tri", (1e-3, 1e-2, 1e-1, 1.0))],
+)
+def test_drilling_penalty_barely_moves_in_plane_frequencies(kind, penalties):
+    coords, conn, fixed = _tapered(kind, 16)
+    f = np.array([_modes(coords, conn, 0.05, fixed, 6, drilling=g) for g in penalties])
     spread = (f.max(axis=0) - f.min(axis=0)) / FV32
-    # Over four decades of gamma / G the in-plane modes move by less than the
-    # discretisation error of this 16 x 8 mesh (0.2-3.3 %): measured <= 0.95 %.
-    # A penalty that stiffens the membrane (e.g. a fully integrated one) moves
-    # them by up to 11 % at gamma = 100 G.
+    # Over three to four decades of gamma / G (around each element's default)
+    # the in-plane modes move by less than the discretisation error of this
+    # 16 x 8 mesh (up to 3.7 %): measured <= 0.95 % (quad), 0.62 % (tri).  A
+    # penalty that stiffens the membrane (e.g. a fully integrated one on the
+    # quadrilateral) moves them by up to 11 % at gamma = 100 G.
     assert spread.max() < 0.012
     assert np.all(np.abs(f / FV32 - 1) < 0.04)
 
