@@ -57,6 +57,21 @@ def test_views_differ_and_the_deformation_shows(modes, tmp_path):
     assert np.mean(np.any(front != rest, axis=-1)) > 0.01
 
 
+def test_translucent_ghost_of_the_undeformed_cab_shows_round_the_deformed_one(modes):
+    # Rolled 8 % of the diagonal, the box uncovers its light-grey ghost at the corners;
+    # undeformed (phase 0), the ghost hides behind the cab.
+    def ghost_share(img: np.ndarray) -> float:
+        r, g, b = (img[..., k].astype(int) for k in range(3))
+        grey = (abs(r - g) < 4) & (abs(g - b) < 4) & (r > 200) & (r < 250)
+        return float(grey.mean())
+
+    with render.Canvas() as canvas:
+        rolled = ghost_share(canvas.image(modes, 0, "front"))
+        still = ghost_share(canvas.image(modes, 0, "front", phase=0.0))
+    assert rolled > 0.005
+    assert rolled > 4 * still
+
+
 def test_camera_follows_the_axis_labels():
     pts = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
     (pos, focal, up), _ = render.view_camera(pts, AxisLabels(), "front")
