@@ -97,8 +97,8 @@ def navier(a, b, t, count):
     return np.sort(f)[:count]
 
 
-def mindlin(a, b, t, i, j):
-    """Lowest frequency of mode (i, j) of the simply supported (hard) Mindlin plate.
+def mindlin_pencil(a, b, t, i, j):
+    """Stiffness and mass ``(3, 3)`` of mode (i, j) of the hard simply supported Mindlin plate.
 
     Derived here: with w = W sin(al x) sin(be y), beta_x = X cos(al x) sin(be y),
     beta_y = Y sin(al x) cos(be y) (al = i pi / a, be = j pi / b) every
@@ -106,8 +106,9 @@ def mindlin(a, b, t, i, j):
         U = D (al^2 X^2 + be^2 Y^2 + 2 nu al be X Y) + D (1 - nu)/2 (be X + al Y)^2
             + k G t ((al W + X)^2 + (be W + Y)^2)
         T = omega^2 (rho t W^2 + rho t^3/12 (X^2 + Y^2)),
-    so omega^2 are the eigenvalues of the 3 x 3 pencil below (shear factor
-    k = 5/6, rotary inertia included, as in the element).
+    so omega^2 are the eigenvalues of the 3 x 3 pencil returned (shear factor
+    k = 5/6, rotary inertia included, as in the element);
+    :func:`test_mindlin_pencil_matches_symbolic_energy` checks it with sympy.
     """
     d, kgt = _rigidity(t), 5 / 6 * E / (2 * (1 + NU)) * t
     al, be = i * np.pi / a, j * np.pi / b
@@ -118,6 +119,12 @@ def mindlin(a, b, t, i, j):
         [kgt * be, dxy, d * be**2 + d * (1 - NU) / 2 * al**2 + kgt],
     ])
     m = np.diag([RHO * t, RHO * t**3 / 12, RHO * t**3 / 12])
+    return k, m
+
+
+def mindlin(a, b, t, i, j):
+    """Lowest frequency [Hz] of mode (i, j) of the hard simply supported Mindlin plate."""
+    k, m = mindlin_pencil(a, b, t, i, j)
     return np.sqrt(sla.eigh(k, m, eigvals_only=True)[0]) / (2 * np.pi)
 
 
@@ -136,6 +143,29 @@ def test_mindlin_closed_form_reproduces_the_published_thick_value():
     # benchmarks note: t/a = 0.1 simply supported plate, thick 45.90 Hz vs thin 47.53 Hz.
     assert mindlin(10, 10, 1.0, 1, 1) == pytest.approx(45.90, abs=0.02)
     assert navier(10, 10, 1.0, 1)[0] == pytest.approx(47.53, abs=0.01)
+
+
+@pytest.mark.parametrize(("i", "j"), [(1, 1), (1, 2), (3, 2)])
+def test_mindlin_pencil_matches_symbolic_energy(i, j):
+    sympy = pytest.importorskip("sympy")
+    x, y, w, bx, by = sympy.symbols("x y W X Y")
+    a, b, t = sympy.Integer(10), sympy.Integer(8), sympy.Rational(1, 2)
+    d = sympy.Float(_rigidity(float(t)), 30)
+    kgt = sympy.Float(5 / 6 * E / (2 * (1 + NU)) * float(t), 30)
+    nu = sympy.Float(NU, 30)
+    al, be = i * sympy.pi / a, j * sympy.pi / b
+    wf = w * sympy.sin(al * x) * sympy.sin(be * y)
+    bxf = bx * sympy.cos(al * x) * sympy.sin(be * y)
+    byf = by * sympy.sin(al * x) * sympy.cos(be * y)
+    kx, ky = sympy.diff(bxf, x), sympy.diff(byf, y)
+    kxy = sympy.diff(bxf, y) + sympy.diff(byf, x)
+    gx, gy = sympy.diff(wf, x) + bxf, sympy.diff(wf, y) + byf
+    density = (d * (kx**2 + ky**2 + 2 * nu * kx * ky) + d * (1 - nu) / 2 * kxy**2
+               + kgt * (gx**2 + gy**2)) / 2
+    energy = sympy.integrate(sympy.expand(density), (x, 0, a), (y, 0, b))
+    hessian = sympy.hessian(energy, (w, bx, by)) / (a * b / 4)
+    k, _ = mindlin_pencil(10.0, 8.0, 0.5, i, j)
+    np.testing.assert_allclose(np.array(hessian.evalf(), dtype=float), k, rtol=1e-12)
 
 
 @pytest.mark.parametrize("kind", KINDS)
