@@ -1,7 +1,9 @@
 """Local matrices of the 4-node flat shell: drilling membrane + MITC4 plate.
 
-Reference square ``[-1, 1]^2``, nodes ``(-1,-1), (1,-1), (1,1), (-1,1)``; 2 x 2
-Gauss rule (from scikit-fem, mapped from ``[0, 1]^2``).  Plate kinematics of
+Reference square ``[-1, 1]^2``, nodes ``(-1,-1), (1,-1), (1,1), (-1,1)``; Gauss
+rules from scikit-fem mapped from ``[0, 1]^2`` (3 x 3 for the membrane strain
+energy, the centre for the drilling penalty, 2 x 2 for the plate and the
+mass).  Plate kinematics of
 Reissner-Mindlin: ``beta_x = theta_y``, ``beta_y = -theta_x``; curvatures from
 the bilinear rotations; transverse shear from the MITC4 assumed covariant
 strains tied at the edge midpoints (Dvorkin & Bathe 1984).
