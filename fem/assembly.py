@@ -151,6 +151,8 @@ class Assembler:
         if values.shape != expected:
             raise ValueError(f"values must have shape {expected}, got {values.shape}")
         shape = (self.ndof, self.ndof)
+        if self.n_elements == 0:
+            return sp.csr_matrix(shape)
         if not self.blocked:
             data = np.add.reduceat(values.reshape(-1)[self._perm], self._starts)
             return sp.csr_matrix((data, self._indices, self._indptr), shape=shape, copy=False)

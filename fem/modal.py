@@ -269,6 +269,9 @@ def solve_modes(
     kf = K[idx][:, idx]
     mf = M[idx][:, idx]
     count = min(int(count), idx.size)
+    if count <= 0:
+        return ModalResult(np.zeros(0), np.zeros(0), np.zeros((n, 0)), 0, float(sigma or 0.0),
+                           float(zero_tol_hz))
     zero_lam = (2 * np.pi * zero_tol_hz) ** 2
     lam, x, sigma = _solve_free(kf, mf, count, sigma, zero_lam, backend)
     order = np.argsort(lam)

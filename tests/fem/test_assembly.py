@@ -74,3 +74,8 @@ def test_bad_input_shapes() -> None:
         asm.matrix(np.zeros((2, 12, 12)))
     with pytest.raises(ValueError, match="must lie in"):
         Assembler(element_dofs(np.array([[0, 2]])), 12)
+
+
+def test_no_elements_gives_an_empty_matrix() -> None:
+    k = Assembler(np.zeros((0, 12), dtype=np.int64), 18).matrix(np.zeros((0, 12, 12)))
+    assert k.shape == (18, 18) and k.nnz == 0

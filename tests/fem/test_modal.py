@@ -147,3 +147,9 @@ def test_shift_is_placed_at_the_lowest_elastic_mode(backend: str) -> None:
     given = solve_modes(K, M, 12, sigma=-5.0, backend=backend)
     assert given.sigma == -5.0
     np.testing.assert_allclose(given.frequencies_hz[6:], ref, rtol=1e-8)
+
+
+def test_everything_fixed_gives_no_modes() -> None:
+    K, M = _chain(3)
+    res = solve_modes(K, M, 4, fixed=np.ones(18, dtype=bool))
+    assert res.frequencies_hz.size == 0 and res.shapes.shape == (18, 0)
