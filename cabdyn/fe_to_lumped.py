@@ -7,12 +7,17 @@ same positions) they make a :class:`lumped.model.LumpedModel` whose reference
 point is the FE centroid.  In the limit of an infinitely stiff cab the FE
 modes of the cab on its mounts are exactly the modes of this lumped model.
 
-:func:`scale_stiffness` makes the stiff-cab model of that limit study.
+:func:`scale_stiffness` makes the stiff-cab model of that limit study;
+:func:`structure_strain_share` tells how much of a mode's strain energy the
+cab structure (rather than the mounts) takes.
 """
 
 from __future__ import annotations
 
 import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
 
 from cabdyn.errors import ModelError
 from fem.massprops import MassProperties, mass_properties
@@ -100,3 +105,46 @@ def scale_stiffness(model: FEModel, factor: float) -> FEModel:
     beams = tuple(dataclasses.replace(b, material=stiffer(b.material)) for b in model.beams)
     materials = {k: stiffer(m) for k, m in model.materials.items()}
     return dataclasses.replace(model, shells=shells, beams=beams, materials=materials)
+
+
+def structure_stiffness(model: FEModel, system: FESystem | None = None) -> sp.csr_matrix:
+    """The part of the FE stiffness matrix that comes from the cab's shells and beams.
+
+    Shell and beam stiffness matrices are linear in the moduli when E and G are
+    scaled together (the Timoshenko shear parameter ``E I / (G A L^2)`` stays
+    the same), and the mounts do not depend on them, so
+    ``K(2 E) - K(E)`` is exactly the structural part.
+
+    Returns
+    -------
+    (ndof, ndof) scipy.sparse.csr_matrix
+    """
+    system = system or build_system(model)
+    return (build_system(scale_stiffness(model, 2.0)).K - system.K).tocsr()
+
+
+def structure_strain_share(K_structure, shapes: np.ndarray, eigenvalues: np.ndarray) -> np.ndarray:
+    """Share of each mode's strain energy stored in the cab structure (not the mounts).
+
+    For mass-normalised modes ``phi_i`` with eigenvalues ``omega_i^2``,
+    ``s_i = phi_i^T K_s phi_i / omega_i^2``.  A mount mode of a rigid cab has
+    ``s = 0``; a panel mode ``s`` near 1.  With the kinetic energy still rigid
+    (rigid fraction near 1), the frequency drop against the rigid cab is about
+    ``1 - sqrt(1 - s)``: compliance in series with the mounts.
+
+    Parameters
+    ----------
+    K_structure : (ndof, ndof) sparse
+        From :func:`structure_stiffness`.
+    shapes : (ndof, k) float
+        Mass-normalised mode shapes.
+    eigenvalues : (k,) float [rad^2/s^2]
+
+    Returns
+    -------
+    (k,) float in [0, 1]
+    """
+    shapes = np.asarray(shapes, dtype=float)
+    energy = np.einsum("ik,ik->k", shapes, np.asarray(K_structure @ shapes))
+    lam = np.asarray(eigenvalues, dtype=float)
+    return np.clip(np.divide(energy, lam, out=np.zeros_like(lam), where=lam > 0), 0.0, 1.0)

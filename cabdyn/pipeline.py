@@ -17,7 +17,12 @@ import numpy as np
 
 from cabdyn.crosscheck import RIGID_THRESHOLD, Comparison, compare
 from cabdyn.errors import ModelError
-from cabdyn.fe_to_lumped import lumped_from_fe, scale_stiffness
+from cabdyn.fe_to_lumped import (
+    lumped_from_fe,
+    scale_stiffness,
+    structure_stiffness,
+    structure_strain_share,
+)
 from cabdyn.outputs import dump_json, staged_directory
 from cabdyn.progress import Progress, no_progress
 from cabdyn.render import ModeSet
@@ -68,6 +73,9 @@ class CrossCheck:
     comparison : Comparison
     fe_labels : tuple of str
         Dominant rigid-body motion of each FE mode, or ``"structural"``.
+    strain_share : (n,) float
+        Share of each FE mode's strain energy in the cab structure (not the
+        mounts), :func:`cabdyn.fe_to_lumped.structure_strain_share`.
     stiffness_scale : float
         Factor applied to the moduli (1 = as modelled).
     """
@@ -80,6 +88,7 @@ class CrossCheck:
     fe_modes: FEModes
     comparison: Comparison
     fe_labels: tuple[str, ...]
+    strain_share: np.ndarray
     stiffness_scale: float = 1.0
 
     def mode_set(self, indices: np.ndarray | None = None) -> ModeSet:
@@ -114,6 +123,7 @@ class CrossCheck:
             "lumped_shapes": self.lumped_modes.shapes.T,
             "fe_dominant": list(self.fe_labels),
             "fe_effective_mass_pct": self.fe_modes.effective_mass_pct,
+            "structure_strain_share": self.strain_share,
         })
         return out
 
@@ -171,7 +181,9 @@ def analyse(
         wanted *= 2
     progress(3, _STEPS, "cross-check")
     labels = fe_mode_labels(comparison, lumped)
-    return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels,
+    share = structure_strain_share(structure_stiffness(model, system), fe.shapes,
+                                   fe.eigenvalues)
+    return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels, share,
                       stiffness_scale)
 
 

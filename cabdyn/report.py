@@ -166,7 +166,7 @@ def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
     c = result.comparison
     by_lumped = {p.lumped: p for p in c.pairs}
     headers = ["lumped mode", "dominant", "lumped [Hz]", "FE mode", "FE [Hz]", "error [%]",
-               "MAC", "weighted MAC", "rigid fraction", "energy share"]
+               "MAC", "weighted MAC", "rigid fraction", "energy share", "cab strain [%]"]
     if thesis:
         headers += ["thesis motion", "thesis lumped [Hz]", "thesis FE [Hz]", "thesis error [%]"]
         match = thesis_match(result)
@@ -175,12 +175,12 @@ def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
         p = by_lumped.get(i)
         row = [str(i + 1), result.lumped_modes.dominant[i], _f(f, 3)]
         if p is None:
-            row += ["unpaired", "-", "-", "-", "-", "-", "-"]
+            row += ["unpaired", "-", "-", "-", "-", "-", "-", "-"]
         else:
             row += [str(p.fe + 1), _f(c.fe_frequencies_hz[p.fe], 3),
                     _f(p.frequency_error_pct, 1), _f(p.mac, 3),
                     _f(c.weighted_mac[i, p.fe], 3), _f(c.rigid_fraction[p.fe], 3),
-                    _f(c.energy_share[i, p.fe], 3)]
+                    _f(c.energy_share[i, p.fe], 3), _f(100 * result.strain_share[p.fe], 1)]
         if thesis:
             k = match[i]
             tl, tf = THESIS_LUMPED_HZ[k], THESIS_FE_HZ[k]
@@ -194,7 +194,10 @@ def comparison_section(result: CrossCheck, thesis: bool) -> list[Block]:
                       f"/ f_lumped. Energy share: the part of the lumped mode's kinetic energy, "
                       f"as a rigid motion of the mesh, found in the FE mode (squared full-field "
                       f"cross-orthogonality); shares below 1 show how the cab's flexibility "
-                      f"splits a mount mode among FE modes. Stiffness scale of the cab: "
+                      f"splits a mount mode among FE modes. Cab strain: the share of the FE mode's "
+                      f"strain energy stored in the cab structure rather than the mounts; with "
+                      f"a rigid fraction near 1 the frequency drop is about 1 - sqrt(1 - share) "
+                      f"(compliance in series with the mounts). Stiffness scale of the cab: "
                       f"{result.stiffness_scale:g}."),
             table(headers, rows)]
 
@@ -231,13 +234,14 @@ def fe_modes_section(result: CrossCheck) -> list[Block]:
     for j, f in enumerate(c.fe_frequencies_hz):
         role = (f"paired with lumped {partner[j] + 1}" if j in partner
                 else "structural" if c.rigid_fraction[j] <= c.threshold else "rigid, unpaired")
-        rows.append((str(j + 1), _f(f, 3), _f(c.rigid_fraction[j], 3), result.fe_labels[j],
-                     role))
+        rows.append((str(j + 1), _f(f, 3), _f(c.rigid_fraction[j], 3),
+                     _f(100 * result.strain_share[j], 1), result.fe_labels[j], role))
     structural = [str(j + 1) for j in c.structural]
     return [heading("FE modes"),
             paragraph("Structural modes (rigid fraction at or below the threshold: panel and "
                       "frame deformation): " + (", ".join(structural) or "none") + "."),
-            table(("FE mode", "f [Hz]", "rigid fraction", "dominant", "role"), rows)]
+            table(("FE mode", "f [Hz]", "rigid fraction", "cab strain [%]", "dominant", "role"),
+                  rows)]
 
 
 def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[Path],

@@ -125,3 +125,32 @@ def test_model_without_mounts_is_an_error(make_box):
     model = load_fe_model(path)
     with pytest.raises(ModelError, match=r"no \[\[mounts\]\]"):
         lumped_from_fe(model)
+
+
+def test_structure_strain_share_separates_mount_and_panel_modes(box_model):
+    # Energy balance of a mass-normalised mode: phi^T K phi = omega^2, split between the
+    # skin and the mounts.  Stiff cab: the mounts take it all (share -> 0, of order
+    # 1/scale); panel modes of the real skin store nearly all of it in the skin.
+    stiff = analyse(box_model, stiffness_scale=1e5)
+    assert np.all(stiff.strain_share[:6] < 1e-3)
+    assert np.all(stiff.strain_share[6:] > 0.99)
+    flex = analyse(box_model)
+    panel = flex.comparison.rigid_fraction < 0.05
+    assert panel.any()
+    assert np.all(flex.strain_share[panel] > 0.9)
+
+
+def test_structure_stiffness_is_exact_and_mount_free(box_model):
+    # K_s = K(2E) - K(E) annihilates rigid motions (no mount in it) and K - K_s is the
+    # mount stiffness alone, whose rigid-body reduction is the lumped K.
+    from cabdyn.fe_to_lumped import structure_stiffness
+
+    model = load_fe_model(box_model)
+    system = build_system(model)
+    Ks = structure_stiffness(model, system)
+    props = mass_properties(system.M, system.coords)
+    R = rigid_body_vectors(system.coords, props.centroid_m)
+    lumped_K = assemble(lumped_from_fe(model, system)).K
+    scale = np.abs(lumped_K).max()
+    np.testing.assert_allclose(R.T @ (Ks @ R), 0.0, atol=1e-7 * scale)
+    np.testing.assert_allclose(R.T @ ((system.K - Ks) @ R), lumped_K, atol=1e-7 * scale)
