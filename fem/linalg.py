@@ -31,6 +31,7 @@ with PARDISO", Future Gener. Comput. Syst. 20 (2004) 475-487.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import weakref
 from collections.abc import Callable
@@ -109,6 +110,11 @@ def factorize(a: sp.spmatrix | sp.sparray, backend: str | None = None) -> Solve:
 #: PARDISO still refines by itself when it had to perturb pivots.
 ITERATIVE_REFINEMENT = 0
 
+#: Fill-reducing ordering of the last sparsity pattern factorised, keyed by a digest
+#: of its CSR structure: a second factorisation of the same pattern (``K - sigma M``
+#: with a new shift) skips the METIS ordering, the larger part of PARDISO's analysis.
+_ORDERING: dict[bytes, np.ndarray] = {}
+
 _SPD, _SYMMETRIC_INDEFINITE = 2, -2
 _ANALYSE_FACTOR, _SOLVE, _RELEASE = 12, 33, -1
 
@@ -137,6 +143,7 @@ class _PardisoFactor:
         self._data = np.ascontiguousarray(upper.data, dtype=np.float64)
         self._ia = (upper.indptr + 1).astype(np.int32)
         self._ja = (upper.indices + 1).astype(np.int32)
+        self._key = hashlib.sha1(self._ia).digest() + hashlib.sha1(self._ja).digest()
         self._solver = pypardiso.PyPardisoSolver()
         try:
             self._factor(_SPD)
@@ -157,13 +164,23 @@ class _PardisoFactor:
         iparm = self._solver.iparm
         iparm[:] = 0
         iparm[0] = 1  # use the values below, defaults (0) elsewhere
-        iparm[1] = 2  # METIS nested-dissection ordering
+        iparm[1] = 3  # METIS nested-dissection ordering, parallel (OpenMP) version
         iparm[7] = ITERATIVE_REFINEMENT
         iparm[9] = 8  # pivot perturbation 1e-8 (symmetric default)
         iparm[17] = -1  # report the number of entries in the factor
         iparm[20] = 1  # Bunch-Kaufman pivoting (indefinite case)
+        cached = _ORDERING.get(self._key)
+        if cached is None:
+            self._solver.perm = np.zeros(self.n, dtype=np.int32)
+            iparm[4] = 2  # return the fill-reducing permutation in perm
+        else:
+            self._solver.perm = cached.copy()
+            iparm[4] = 1  # use the permutation in perm
         self._solver.set_matrix_type(mtype)
         self._call(_ANALYSE_FACTOR, np.zeros((self.n, 1), order="F"))
+        if cached is None:
+            _ORDERING.clear()
+            _ORDERING[self._key] = self._solver.perm.copy()
 
     def _call(self, phase: int, b: np.ndarray) -> np.ndarray:
         s = self._solver

@@ -79,3 +79,14 @@ def test_openblas_limited_while_pardiso_factor_lives() -> None:
     del solve
     gc.collect()
     assert openblas_threads() == before
+
+
+@pytest.mark.skipif("pardiso" not in BACKENDS, reason="PARDISO not installed")
+def test_reused_ordering_gives_the_same_solution() -> None:
+    # Second factorisation of the same pattern reuses the cached fill-reducing ordering.
+    a1, a2 = _laplacian_2d(10, -0.5), _laplacian_2d(10, 1.3)
+    rhs = np.random.default_rng(5).standard_normal(a1.shape[0])
+    factorize(a1, "pardiso")
+    np.testing.assert_allclose(
+        factorize(a2, "pardiso")(rhs), np.linalg.solve(a2.toarray(), rhs), rtol=1e-10, atol=1e-10
+    )
