@@ -5,7 +5,8 @@ then K and M), ``solve`` (:func:`fem.modal.solve_modes`: elimination of the clam
 DOF, one factorisation, shift-invert Lanczos).  ``CABDYN_SOLVER`` selects the
 factorisation backend.
 
-Usage: ``python benchmarks/fv16_cabdyn.py --n 64``
+Usage: ``python benchmarks/fv16_cabdyn.py --n 64 [--sigma S]``; ``--sigma`` fixes the
+shift [rad^2/s^2] instead of letting :func:`fem.modal.solve_modes` place it (profiling).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from fem.modal import solve_modes
 
 
 def main() -> None:
-    args = parse_args(__doc__.splitlines()[0])
+    args = parse_args(__doc__.splitlines()[0], sigma=True)
     timer = Timer()
     coords, conn = plate_mesh(args.n)
     xyz = coords[conn]
@@ -37,8 +38,16 @@ def main() -> None:
     del ke, me
     with timer.phase("solve"):
         fixed = (NDOF_PER_NODE * clamped_nodes(coords)[:, None] + np.arange(NDOF_PER_NODE)).ravel()
-        result = solve_modes(k, m, args.modes, fixed)
-    emit("cabdyn", args.n, ndof, result.frequencies_hz, timer, backend=default_backend())
+        result = solve_modes(k, m, args.modes, fixed, sigma=args.sigma)
+    emit(
+        "cabdyn",
+        args.n,
+        ndof,
+        result.frequencies_hz,
+        timer,
+        backend=default_backend(),
+        sigma=result.sigma,
+    )
 
 
 if __name__ == "__main__":
