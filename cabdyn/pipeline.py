@@ -97,6 +97,11 @@ class CrossCheck:
         idx = np.asarray(idx, dtype=int)
         n = self.model.n_nodes
         shapes = self.fe_modes.shapes[:, idx].T.reshape(len(idx), n, 6)
+        # Eigenvector signs are arbitrary: make each mode's largest translation positive
+        # so that images do not depend on the solver's start vector.
+        flat = shapes[:, :, :3].reshape(len(idx), -1)
+        big = flat[np.arange(len(idx)), np.argmax(np.abs(flat), axis=1)]
+        shapes = shapes * np.where(big < 0, -1.0, 1.0)[:, None, None]
         cells = tuple((b.type, b.conn) for b in self.model.mesh.blocks)
         rf = self.comparison.rigid_fraction
         return ModeSet(points=self.model.coords, cells=cells,

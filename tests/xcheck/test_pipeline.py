@@ -93,3 +93,16 @@ def test_thesis_lumped_model_matches_the_thesis_modes_in_order():
     # Swapping two modes swaps the match.
     shapes = undamped_modes(model).shapes[:, [0, 2, 1, 3, 4, 5]]
     assert list(report.match_to_thesis(shapes, model.body)) == [0, 2, 1, 3, 4, 5]
+
+
+def test_mode_set_is_sign_normalised(box_model):
+    # A flipped eigenvector must draw the same picture: the largest translation is > 0.
+    import dataclasses
+
+    result = _analysed(box_model)
+    flipped_modes = dataclasses.replace(result.fe_modes, shapes=-result.fe_modes.shapes)
+    flipped = dataclasses.replace(result, fe_modes=flipped_modes)
+    a, b = result.mode_set(), flipped.mode_set()
+    np.testing.assert_array_equal(a.displacements, b.displacements)
+    flat = a.displacements.reshape(a.count, -1)
+    assert np.all(flat[np.arange(a.count), np.argmax(np.abs(flat), axis=1)] > 0)
