@@ -204,3 +204,21 @@ def test_energy_share_rows_sum_to_one_over_a_complete_basis():
     proj = rigid_projection(rigid @ q_l, M, rigid)
     np.testing.assert_allclose(energy_share(q_l, proj), weighted_mac(q_l, proj.q, proj.M_r),
                                rtol=1e-10)
+
+
+def test_pairing_of_a_repeated_frequency_pair_rotated_in_its_plane():
+    # Two lumped modes at the same frequency span a plane; any rotation of them is an
+    # equally valid FE basis.  Rotated by 30 deg, MAC = cos^2 30 = 0.75 on the diagonal
+    # and sin^2 30 = 0.25 off it: the pairing keeps the closer partner, and each lumped
+    # mode is fully contained in the FE pair (the MACs over the pair sum to 1).
+    lumped = np.eye(6)
+    c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    fe = np.eye(6)
+    fe[:, 1], fe[:, 2] = c * lumped[:, 1] + s * lumped[:, 2], -s * lumped[:, 1] + c * lumped[:, 2]
+    f = np.array([1.0, 2.0, 2.0, 3.0, 4.0, 5.0])
+    m = mac(lumped, fe)
+    np.testing.assert_allclose(m[1:3, 1:3], [[0.75, 0.25], [0.25, 0.75]], atol=1e-14)
+    np.testing.assert_allclose(m[1:3, 1:3].sum(axis=1), 1.0, rtol=1e-14)
+    pairs = pair_modes(m, f, f, np.ones(6))
+    assert [(p.lumped, p.fe) for p in pairs] == [(k, k) for k in range(6)]
+    assert pairs[1].frequency_error_pct == 0.0
