@@ -219,7 +219,8 @@ def pair_modes(
     Returns
     -------
     tuple of Pair
-        Sorted by lumped-mode index.
+        Sorted by lumped-mode index; the frequency error of a lumped mode at
+        0 Hz is NaN (``None`` in JSON).
     """
     mac_matrix = np.asarray(mac_matrix, dtype=float)
     eligible = np.flatnonzero(np.asarray(rigid_fraction) > threshold)
@@ -230,8 +231,9 @@ def pair_modes(
     for i, jj in zip(rows, cols):
         j = int(eligible[jj])
         f_l, f_fe = float(lumped_frequencies_hz[i]), float(fe_frequencies_hz[j])
+        error = 100.0 * (f_fe - f_l) / f_l if f_l > 0.0 else float("nan")
         pairs.append(Pair(lumped=int(i), fe=j, mac=float(mac_matrix[i, j]),
-                          frequency_error_pct=100.0 * (f_fe - f_l) / f_l))
+                          frequency_error_pct=error))
     return tuple(sorted(pairs, key=lambda p: p.lumped))
 
 
@@ -310,7 +312,8 @@ class Comparison:
                  "weighted_mac": float(self.weighted_mac[p.lumped, p.fe]),
                  "rigid_fraction": float(self.rigid_fraction[p.fe]),
                  "energy_share": float(self.energy_share[p.lumped, p.fe]),
-                 "frequency_error_pct": p.frequency_error_pct}
+                 "frequency_error_pct": (p.frequency_error_pct
+                                         if np.isfinite(p.frequency_error_pct) else None)}
                 for p in self.pairs
             ],
             "structural_modes": self.structural,

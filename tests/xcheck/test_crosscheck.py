@@ -222,3 +222,13 @@ def test_pairing_of_a_repeated_frequency_pair_rotated_in_its_plane():
     pairs = pair_modes(m, f, f, np.ones(6))
     assert [(p.lumped, p.fe) for p in pairs] == [(k, k) for k in range(6)]
     assert pairs[1].frequency_error_pct == 0.0
+
+
+def test_zero_frequency_lumped_mode_has_no_error_and_json_stays_valid():
+    from cabdyn.outputs import dump_json
+
+    M, rigid, _, _ = _point_cloud(seed=10)
+    q = np.eye(6)
+    c = compare(np.array([0.0, 1, 2, 3, 4, 5]), q, np.arange(1.0, 7.0), rigid @ q, M, rigid)
+    assert np.isnan(c.pairs[0].frequency_error_pct)
+    assert '"frequency_error_pct": null' in dump_json(c.as_dict())
