@@ -16,8 +16,10 @@ shift-inverted vector (measured: 5e-7 relative eigenvalue error instead of
 4e-11 at ``lam_1 / |sigma| = 4000``), far above it slows Lanczos down.  By
 default :func:`solve_modes` starts from :func:`default_shift` (about 1e-8 of
 the mesh's top eigenvalue), estimates ``lam_1`` by 4 steps of block inverse
-iteration with Rayleigh-Ritz, and re-factorises at ``sigma = -lam_1`` (at most
-``SHIFT_ROUNDS`` times, only when the shift moves by more than a factor 3).
+iteration with Rayleigh-Ritz, and re-factorises at ``sigma = -lam_1`` when the
+shift moves by more than a factor 3.  An estimate taken at a shift not well
+below it is confirmed from the new shift, which may only raise ``|sigma|``
+(at most ``SHIFT_ROUNDS`` rounds).
 
 Zero modes
 ----------
@@ -198,12 +200,19 @@ def _solve_free(
     # Ritz values below this are near-null (rigid, mechanism, or far below the
     # mesh's scale: 1e-13 of its top eigenvalue is ~500 times rounding level)
     floor = max(zero_lam, 1e-13 * abs(sigma) / SHIFT_FACTOR)
-    for _ in range(SHIFT_ROUNDS):
+    for round_ in range(SHIFT_ROUNDS):
         ritz = _ritz_estimate(K, M, solve, min(n, 12))
         new = _refine_shift(ritz, sigma, floor)
-        if 1 / 3 < new / sigma < 3.0:
+        if 1 / 3 < new / sigma < 3.0 or (round_ and abs(new) < 3 * abs(sigma)):
+            # later rounds may only raise |sigma|: at sigma ~ -lam_1 the zero modes
+            # converge too slowly under inverse iteration to be told from lam_1
             break
+        # the estimate is reliable when the near-null space was well separated at
+        # this shift (or absent); otherwise confirm it from the new shift
+        trusted = abs(sigma) < 0.1 * abs(new) or bool(np.all(ritz > floor))
         sigma, solve = new, _factor(K, M, new, backend)
+        if trusted:
+            break
     return (*_sparse_modes(K, M, count, solve, sigma), sigma)
 
 

@@ -158,6 +158,8 @@ def test_free_frame_lanczos_matches_dense() -> None:
     res = solve_modes(K, M, 20)
     assert res.zero_modes == 6
     lam = sla.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 19])
+    # the default shift sits at the lowest elastic eigenvalue (module fem.modal)
+    assert 1 / 3 < -res.sigma / lam[6] < 3
     ref = np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
     np.testing.assert_allclose(res.frequencies_hz[6:], ref[6:], rtol=1e-8)
     assert np.all(res.frequencies_hz[:6] < 1e-3)
