@@ -37,6 +37,9 @@ from lumped.assembly import BaseInput
 
 _DIRECTIONS = ("x", "y", "z")
 _INTERPOLATION = ("linear", "loglog")
+#: Largest analysis grid accepted from a model file (a typo in ``step`` must not
+#: exhaust the memory: 10^6 points x 36 complex entries per input pair is already ~0.6 GB).
+MAX_FREQUENCIES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,16 +196,23 @@ def _grid(table: Table) -> np.ndarray:
         sub.done()
         if stop < start:
             raise sub.error("stop", f"expected stop >= start = {start}, found {stop}")
-        n = round((stop - start) / step)
+        steps = (stop - start) / step
+        if steps >= MAX_FREQUENCIES:
+            raise sub.error("step", f"expected at most {MAX_FREQUENCIES} frequencies, "
+                            f"found (stop - start) / step = {steps:.6g}")
+        n = round(steps)
         if abs(start + n * step - stop) > 1e-6 * step:
-            raise sub.error("step", f"(stop - start) / step = {(stop - start) / step:g} "
-                            "is not a whole number")
+            raise sub.error("step", f"(stop - start) / step = {steps:g} is not a whole number")
         f = start + step * np.arange(n + 1)
     else:
         f = as_array(raw, (-1,), key, table.source)
     if f.size < 2 or np.any(f <= 0.0) or np.any(np.diff(f) <= 0.0):
+        low = f" from {f.min():g}" if f.size else ""
         raise table.error("frequencies", f"expected at least 2 strictly increasing "
-                          f"frequencies > 0 Hz, found {f.size} values from {f.min():g}")
+                          f"frequencies > 0 Hz, found {f.size} values{low}")
+    if f.size > MAX_FREQUENCIES:
+        raise table.error("frequencies", f"expected at most {MAX_FREQUENCIES} frequencies, "
+                          f"found {f.size}")
     return f
 
 
@@ -249,24 +259,31 @@ def read_psd_csv(path: Path, interpolation: str = "linear", key: str = "file") -
     if not path.is_file():
         raise ModelError(f"{key}: PSD file {path} not found")
     rows: list[tuple[float, float]] = []
+    lines: list[int] = []
     first = True
-    with path.open(newline="", encoding="utf-8") as fh:
-        for line_no, row in enumerate(csv.reader(fh), start=1):
-            cells = [c.strip() for c in row]
-            if not cells or not any(cells) or cells[0].startswith("#"):
-                continue
-            values = _numeric_row(cells, path, line_no, header_ok=first)
-            first = False
-            if values is not None:
-                rows.append(values)
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            for line_no, row in enumerate(csv.reader(fh), start=1):
+                cells = [c.strip() for c in row]
+                if not cells or not any(cells) or cells[0].startswith("#"):
+                    continue
+                values = _numeric_row(cells, path, line_no, header_ok=first)
+                first = False
+                if values is not None:
+                    rows.append(values)
+                    lines.append(line_no)
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{path}: not a UTF-8 text file (byte {exc.start})") from None
+    except (OSError, csv.Error) as exc:
+        raise ModelError(f"{key}: cannot read PSD file {path} ({exc})") from None
     if len(rows) < 2:
         raise ModelError(f"{path}: expected at least 2 data rows (f, psd), found {len(rows)}")
     data = np.array(rows)
     f, g = data[:, 0], data[:, 1]
     bad = np.flatnonzero(np.diff(f) <= 0.0)
     if bad.size:
-        raise ModelError(f"{path}: frequencies must increase strictly; row {bad[0] + 2} "
-                         f"has {f[bad[0] + 1]:g} after {f[bad[0]]:g}")
+        raise ModelError(f"{path}: line {lines[bad[0] + 1]}: frequencies must increase "
+                         f"strictly, found {f[bad[0] + 1]:g} after {f[bad[0]]:g}")
     if interpolation == "loglog" and (np.any(f <= 0.0) or np.any(g <= 0.0)):
         raise ModelError(f"{path}: loglog interpolation needs frequencies and PSD values > 0")
     return TabulatedPSD(f, g, interpolation, str(path))

@@ -190,6 +190,8 @@ def build_with_dir(data: dict, base_dir: Path):
 @pytest.mark.parametrize(("change", "match"), [
     ({"frequencies": {"start": 1.0, "stop": 2.0, "step": 0.3}}, "whole number"),
     ({"frequencies": [1.0, 0.5]}, "strictly increasing"),
+    ({"frequencies": []}, "found 0 values"),
+    ({"frequencies": {"start": 0.25, "stop": 28.0, "step": 1e-9}}, "at most 1000000"),
     ({"inputs": [{"mount": "rear", "direction": "q", "psd": 1.0}]}, r"inputs\[0\].direction"),
     ({"inputs": [{"mount": "rear", "direction": "y"}]}, "exactly one of psd, file, terrain"),
     ({"inputs": [{"mount": "rear", "direction": "y", "terrain": "C"}]}, "vehicle.speed"),
@@ -212,9 +214,22 @@ def test_bad_csv_row_names_file_and_line(tmp_path: Path) -> None:
     exc["inputs"][0] = {"mount": "front-left", "direction": "y", "file": "bad.csv"}
     with pytest.raises(ModelError, match=r"bad\.csv: line 3"):
         build_with_dir(br400_data(exc), tmp_path)
-    (tmp_path / "dec.csv").write_text("1.0,2.0\n3.0,2.0\n2.0,1.0\n")
+    # The decreasing row is named by its line in the file (comment and header counted).
+    (tmp_path / "dec.csv").write_text("# measured\nf,psd\n1.0,2.0\n3.0,2.0\n2.0,1.0\n")
     exc["inputs"][0]["file"] = "dec.csv"
-    with pytest.raises(ModelError, match="increase strictly"):
+    with pytest.raises(ModelError, match=r"dec\.csv: line 5: frequencies must increase"):
+        build_with_dir(br400_data(exc), tmp_path)
+
+
+@pytest.mark.parametrize(("content", "match"), [
+    (b"\xff\xfe1,2\n2,3\n", r"bin\.csv: not a UTF-8 text file"),
+    (b"1,2\n2,\x003\n", r"bin\.csv: line 2: expected two numbers"),
+])
+def test_unreadable_csv_is_model_error(tmp_path: Path, content: bytes, match: str) -> None:
+    (tmp_path / "bin.csv").write_bytes(content)
+    exc = flat_excitation()
+    exc["inputs"][0] = {"mount": "front-left", "direction": "y", "file": "bin.csv"}
+    with pytest.raises(ModelError, match=match):
         build_with_dir(br400_data(exc), tmp_path)
 
 
