@@ -50,8 +50,10 @@ def main() -> None:
         asm, t_init = timed(lambda d=dofs: Assembler(np.ascontiguousarray(d), ndof))
         times = [timed(lambda v=vals, a=asm: a.matrix(v))[1] for _ in range(args.repeat)]
         k = asm.matrix(vals)
-        print(f"{label:6s} structure {t_init:5.2f} s  matrix {min(times):5.2f} s (best of "
-              f"{args.repeat})  nnz {k.nnz}")
+        print(
+            f"{label:6s} structure {t_init:5.2f} s  matrix {min(times):5.2f} s (best of "
+            f"{args.repeat})  nnz {k.nnz}"
+        )
     if not args.block_only:
         compare_coo(dofs, vals, ndof, k)
     print(f"peak resident memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f} GB")
@@ -61,8 +63,7 @@ def compare_coo(dofs: np.ndarray, vals: np.ndarray, ndof: int, k: sp.csr_matrix)
     rows = np.repeat(dofs, 24, axis=1).ravel()
     cols = np.tile(dofs, (1, 24)).ravel()
     ref, t_coo = timed(lambda: sp.coo_matrix((vals.ravel(), (rows, cols)), (ndof, ndof)).tocsr())
-    print(f"scipy coo->csr one shot {t_coo:5.2f} s; max |difference| "
-          f"{abs(ref - k).max():.2e}")
+    print(f"scipy coo->csr one shot {t_coo:5.2f} s; max |difference| {abs(ref - k).max():.2e}")
 
 
 if __name__ == "__main__":

@@ -88,14 +88,18 @@ def fv2(per_arm: int, sec: Section, rotary: bool) -> np.ndarray:
 
 def table_fv2() -> None:
     sq = rectangle(0.125, 0.125)
-    cols = {"EB, 4/arm": fv2(4, sq.euler_bernoulli(), False),
-            "EB, 16/arm": fv2(16, sq.euler_bernoulli(), False),
-            "Timoshenko, 4/arm": fv2(4, sq, True), "Timoshenko, 16/arm": fv2(16, sq, True)}
+    cols = {
+        "EB, 4/arm": fv2(4, sq.euler_bernoulli(), False),
+        "EB, 16/arm": fv2(16, sq.euler_bernoulli(), False),
+        "Timoshenko, 4/arm": fv2(4, sq, True),
+        "Timoshenko, 16/arm": fv2(16, sq, True),
+    }
     print("| mode | NAFEMS | " + " | ".join(cols) + " |")
     print("|---|---|" + "---|" * len(cols))
     for i in (0, 1, 3, 8, 9, 11):
-        cells = " | ".join(f"{c[i]:.3f} ({100 * (c[i] / FV2[i] - 1):+.2f} %)"
-                           for c in cols.values())
+        cells = " | ".join(
+            f"{c[i]:.3f} ({100 * (c[i] / FV2[i] - 1):+.2f} %)" for c in cols.values()
+        )
         print(f"| {i + 1} | {FV2[i]:.3f} | {cells} |")
 
 
@@ -114,8 +118,9 @@ def table_fv5() -> None:
     print("| mode | NAFEMS | " + " | ".join(f"n={n}" for n in meshes) + " |")
     print("|---|---|" + "---|" * len(meshes))
     for i in (0, 2, 3, 4, 6, 7):
-        cells = " | ".join(f"{res[n][i]:.3f} ({100 * (res[n][i] / FV5[i] - 1):+.2f} %)"
-                           for n in meshes)
+        cells = " | ".join(
+            f"{res[n][i]:.3f} ({100 * (res[n][i] / FV5[i] - 1):+.2f} %)" for n in meshes
+        )
         print(f"| {i + 1} | {FV5[i]:.3f} | {cells} |")
 
 
