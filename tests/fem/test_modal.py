@@ -153,3 +153,18 @@ def test_everything_fixed_gives_no_modes() -> None:
     K, M = _chain(3)
     res = solve_modes(K, M, 4, fixed=np.ones(18, dtype=bool))
     assert res.frequencies_hz.size == 0 and res.shapes.shape == (18, 0)
+
+
+@pytest.mark.parametrize("factor", [1e-2, 1e-12])
+def test_shift_recovers_from_a_poor_first_shift(factor: float, monkeypatch) -> None:
+    # a first shift far above lam_1 (zero modes unresolved by inverse iteration)
+    # or far below it: the rounds still end near -lam_1 with accurate modes
+    import fem.modal
+
+    monkeypatch.setattr(fem.modal, "SHIFT_FACTOR", factor)
+    K, M = _chain(120, seed=6)
+    res = solve_modes(K, M, 12)
+    ref = _dense_freqs(K, M)[:12]
+    assert res.zero_modes == 6
+    assert 1 / 3 < -res.sigma / res.eigenvalues[6] < 3
+    np.testing.assert_allclose(res.frequencies_hz[6:], ref[6:], rtol=1e-8)
