@@ -85,8 +85,36 @@ def model_from_dict(
     excitation = _parse_excitation(root.table("excitation", required=False), base_dir)
     root.done()
     _check_excitation_mounts(excitation, mounts, source)
-    return LumpedModel(body=body, mounts=mounts, points=points, axes=axes,
-                       excitation=excitation)
+    model = LumpedModel(body=body, mounts=mounts, points=points, axes=axes,
+                        excitation=excitation)
+    check_finite_matrices(model, f"{source}: mounts" if source else "mounts")
+    return model
+
+
+def check_finite_matrices(model: LumpedModel, where: str) -> None:
+    """Reject a model whose assembled matrices overflow float64.
+
+    Every input number may be finite while ``k r^2`` is not (a position of
+    1e200 m, a stiffness of 1e308 N/m).
+
+    Parameters
+    ----------
+    model : LumpedModel
+    where : str
+        What to name in the message (``"m.toml: mounts"``, ``"--set ..."``).
+
+    Raises
+    ------
+    ModelError
+    """
+    from lumped.assembly import assemble
+
+    s = assemble(model)
+    bad = [name for name in ("K", "C", "H") if not np.all(np.isfinite(getattr(s, name)))]
+    if bad:
+        raise ModelError(f"{where}: the assembled {', '.join(bad)} overflow float64; "
+                         "expected positions [m], stiffness [N/m] and damping [N s/m] "
+                         "of physical size")
 
 
 def parse_axes(table: Table | None) -> AxisLabels:

@@ -47,6 +47,7 @@ from lumped.assembly import assemble, base_matrices
 from lumped.excitation import Excitation, ExcitationInput, input_spectral_matrix
 from lumped.frf import location_transform, transmissibility
 from lumped.iso2631 import vibration_total_value, weighted_rms
+from lumped.loader import check_finite_matrices
 from lumped.model import DOFS, LumpedModel, Mount
 from lumped.random import (
     axis_weightings,
@@ -122,6 +123,9 @@ def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedMod
     if "front_half_spacing" in layout:
         model = _spread(model, "front", layout["front_half_spacing"],
                         "layout.front_half_spacing")
+    if assignment:
+        check_finite_matrices(model, "--set " + ", ".join(f"{k}={v:g}"
+                                                         for k, v in assignment.items()))
     return model
 
 

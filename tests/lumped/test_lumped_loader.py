@@ -108,6 +108,8 @@ CASES = [
     (("points",), [{"name": "p", "position": [0, 0, 0]}, {"name": "p", "position": [1, 0, 0]}],
      "points[1].name", "duplicate point name"),
     (("mounts", 0), "a mount", "mounts[0]", "expected a table"),
+    # finite inputs whose k r^2 is not: (1e200)^2 overflows float64
+    (("mounts", 0, "position"), [0.5, 0.0, 1e200], "mounts", "overflow float64"),
 ]
 
 

@@ -125,6 +125,7 @@ def test_cartesian_product_and_baseline() -> None:
     ({"layout.points": 4.0}, "also set layout.rear_half_spacing"),
     ({"layout.rear_half_spacing": 0.2}, "needs two mounts of group 'rear'"),
     ({"layout.front_half_spacing": -0.1}, ">= 0"),
+    ({"layout.front_half_spacing": 1e300}, "overflow float64"),
 ])
 def test_bad_settings_are_model_errors(model, assignment: dict, match: str) -> None:
     with pytest.raises(ModelError, match=match):
