@@ -31,6 +31,7 @@ with PARDISO", Future Gener. Comput. Syst. 20 (2004) 475-487.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import weakref
@@ -132,19 +133,42 @@ def _upper_with_diagonal(a: sp.spmatrix | sp.sparray) -> sp.csr_matrix:
     return upper
 
 
+@functools.lru_cache(maxsize=1)
+def _pardiso_library():
+    """``pypardiso``'s loaded MKL entry point, created once (each new
+    ``PyPardisoSolver`` searches the file system for ``mkl_rt``: 0.1 s or more)."""
+    import pypardiso
+
+    return pypardiso.PyPardisoSolver()
+
+
+class _PardisoState:
+    """The handle, control and permutation arrays of one PARDISO factorisation."""
+
+    def __init__(self) -> None:
+        lib = _pardiso_library()
+        self._mkl_pardiso = lib._mkl_pardiso
+        self._pt_type = lib._pt_type
+        self.pt = np.zeros(64, dtype=lib._pt_type[1])
+        self.iparm = np.zeros(64, dtype=np.int32)
+        self.perm = np.zeros(0, dtype=np.int32)
+        self.mtype = _SPD
+
+    def set_matrix_type(self, mtype: int) -> None:
+        self.mtype = mtype
+
+
 class _PardisoFactor:
     """One PARDISO factorisation of the upper triangle of a symmetric matrix."""
 
     def __init__(self, a: sp.spmatrix | sp.sparray) -> None:
-        import pypardiso
-
         upper = _upper_with_diagonal(a)
         self.n = upper.shape[0]
         self._data = np.ascontiguousarray(upper.data, dtype=np.float64)
         self._ia = (upper.indptr + 1).astype(np.int32)
         self._ja = (upper.indices + 1).astype(np.int32)
         self._key = hashlib.sha1(self._ia).digest() + hashlib.sha1(self._ja).digest()
-        self._solver = pypardiso.PyPardisoSolver()
+        self._solver = _PardisoState()
         try:
             self._factor(_SPD)
         except FactorizationError:
