@@ -111,6 +111,20 @@ class CrossCheck:
                                     for i in idx), numbers=idx + 1,
                        axes=self.model.axes)
 
+    def lumped_mode_set(self) -> ModeSet:
+        """The lumped modes drawn as rigid motions of the FE mesh about the centroid."""
+        R = rigid_body_vectors(self.model.coords, self.mass.centroid_m)
+        n = self.model.n_nodes
+        q = self.lumped_modes.shapes
+        shapes = (R @ q).T.reshape(q.shape[1], n, 6)
+        cells = tuple((b.type, b.conn) for b in self.model.mesh.blocks)
+        return ModeSet(points=self.model.coords, cells=cells,
+                       displacements=shapes[:, :, :3], rotations=shapes[:, :, 3:],
+                       frequencies_hz=self.lumped_modes.frequencies_hz,
+                       labels=tuple(self.lumped_modes.dominant),
+                       numbers=np.arange(1, q.shape[1] + 1), axes=self.model.axes,
+                       kind="Lumped mode")
+
     def rendered_modes(self, structural: int = STRUCTURAL_RENDERED) -> np.ndarray:
         """FE modes shown in a run: the paired ones and the first ``structural`` others."""
         paired = self.comparison.paired_fe
@@ -269,6 +283,8 @@ def write_outputs(
         idx = result.rendered_modes() if render_indices is None else render_indices
         images = render.render_modes(result.mode_set(idx), stage / "modes", gif=gif,
                                      progress=progress)
+        images.append(render.render_overview(result.lumped_mode_set(),
+                                             stage / "modes" / "lumped_modes_iso.png"))
         progress(5, _STEPS, "ParaView files and report")
         (stage / "paraview").mkdir()
         every = result.mode_set()

@@ -59,6 +59,8 @@ class ModeSet:
     axes : AxisLabels
     rotations : (n_modes, n, 3) float or None
         Nodal rotations, exported to ParaView when given.
+    kind : str
+        First word of titles and file names ("Mode", "Lumped mode").
     """
 
     points: np.ndarray
@@ -69,6 +71,7 @@ class ModeSet:
     numbers: np.ndarray
     axes: AxisLabels = field(default_factory=AxisLabels)
     rotations: np.ndarray | None = None
+    kind: str = "Mode"
 
     @property
     def count(self) -> int:
@@ -77,11 +80,11 @@ class ModeSet:
 
     def title(self, i: int) -> str:
         """``"Mode 3: 8.42 Hz, roll"`` for mode index ``i``."""
-        return f"Mode {self.numbers[i]}: {self.frequencies_hz[i]:.2f} Hz, {self.labels[i]}"
+        return f"{self.kind} {self.numbers[i]}: {self.frequencies_hz[i]:.2f} Hz, {self.labels[i]}"
 
     def stem(self, i: int) -> str:
-        """File-name stem of mode index ``i`` (``"mode_03"``)."""
-        return f"mode_{int(self.numbers[i]):02d}"
+        """File-name stem of mode index ``i`` (``"mode_03"``, ``"lumped_mode_03"``)."""
+        return f"{self.kind.lower().replace(' ', '_')}_{int(self.numbers[i]):02d}"
 
 
 def view_camera(points: np.ndarray, axes: AxisLabels, view: str) -> tuple:
@@ -279,6 +282,14 @@ def render_gif(modes: ModeSet, i: int, path: str | Path, view: str = "iso",
             canvas.close()
     images[0].save(path, save_all=True, append_images=images[1:], duration=80, loop=0)
     return Path(path)
+
+
+def render_overview(modes: ModeSet, path: str | Path, view: str = "iso",
+                    columns: int = 3) -> Path:
+    """Every mode of ``modes`` in one ``view``, tiled ``columns`` wide into one PNG."""
+    with Canvas(WINDOW_SIZE) as canvas:
+        images = [canvas.image(modes, i, view) for i in range(modes.count)]
+    return save_png(tile(images, columns), path)
 
 
 def render_modes(

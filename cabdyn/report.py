@@ -267,6 +267,8 @@ def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[P
     if sheets:
         blocks.append(heading("Mode shapes"))
         blocks += [image(p, p.stem.replace("_sheet", "").replace("_", " ")) for p in sheets]
+    blocks += [image(p, "The lumped modes drawn as rigid motions of the cab (isometric)")
+               for p in images if p.name == "lumped_modes_iso.png"]
     blocks.append(paragraph("ParaView: paraview/modes.xdmf (one time step per mode, time = "
                             "frequency in Hz; apply Warp By Vector on 'displacement') and "
                             "paraview/modes.vtu (every mode as point data)."))

@@ -23,11 +23,12 @@ def test_write_outputs_produces_the_report_set(box_model, tmp_path):
     names = {p.as_posix() for p in written.files}
     assert {"results.json", "report.html", "report.md", "mac.png", "weighted_mac.png",
             "energy_share.png", "frequencies.png", "paraview/modes.xdmf", "paraview/modes.vtu",
-            "modes/mode_01_sheet.png", "modes/mode_03_iso.png"} <= names
+            "modes/mode_01_sheet.png", "modes/mode_03_iso.png",
+            "modes/lumped_modes_iso.png"} <= names
     assert all((out / n).is_file() for n in names)
     page = (out / "report.html").read_text()
     # Self-contained: every image inline, no link to a file beside it.
-    assert page.count('src="data:image/png;base64,') == 4 + 2
+    assert page.count('src="data:image/png;base64,') == 4 + 2 + 1
     assert ".png\"" not in page
     md = (out / "report.md").read_text()
     assert "![MAC (lumped x FE)](mac.png)" in md
@@ -106,3 +107,18 @@ def test_mode_set_is_sign_normalised(box_model):
     np.testing.assert_array_equal(a.displacements, b.displacements)
     flat = a.displacements.reshape(a.count, -1)
     assert np.all(flat[np.arange(a.count), np.argmax(np.abs(flat), axis=1)] > 0)
+
+
+def test_lumped_mode_set_is_the_rigid_motion_of_each_lumped_mode(box_model):
+    from cabdyn.crosscheck import rigid_projection
+    from fem.rigid import rigid_body_vectors
+
+    result = _analysed(box_model)
+    ms = result.lumped_mode_set()
+    assert ms.count == 6 and ms.stem(0) == "lumped_mode_01"
+    assert ms.title(0).startswith("Lumped mode 1: ")
+    dofs = np.concatenate([ms.displacements, ms.rotations], axis=2).reshape(6, -1).T
+    R = rigid_body_vectors(result.system.coords, result.mass.centroid_m)
+    proj = rigid_projection(dofs, result.system.M, R)
+    np.testing.assert_allclose(proj.rigid_fraction, 1.0, rtol=1e-12)
+    np.testing.assert_allclose(proj.q, result.lumped_modes.shapes, atol=1e-12)
