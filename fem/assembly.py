@@ -13,7 +13,7 @@ keys); the duplicate 6 x 6 blocks are summed by a precomputed sparse 0/1
 operator and scattered into CSR order by a precomputed permutation.  Any other
 DOF map uses the scalar path (sort of all triplets, then ``np.add.reduceat``).
 Measured on 65 536 quadrilaterals with 24 x 24 matrices (37.7 M triplets,
-21.3 M stored entries, 2 shared cores): structure 1.5 s, each assembly 0.6-0.7 s.
+21.3 M stored entries, 2 shared cores): structure 0.5-1.8 s, each assembly 0.3-0.7 s.
 """
 
 from __future__ import annotations
@@ -52,6 +52,13 @@ def _node_map(dofs: np.ndarray) -> np.ndarray | None:
     if np.any(first % _BLOCK) or np.any(blocks != first[:, :, None] + np.arange(_BLOCK)):
         return None
     return first // _BLOCK
+
+
+def _add_lanes(base: np.ndarray) -> np.ndarray:
+    """``(base[:, None] + arange(6)).ravel()`` written once in ``base``'s dtype."""
+    out = np.empty((base.size, _BLOCK), dtype=base.dtype)
+    np.add(base[:, None], np.arange(_BLOCK, dtype=base.dtype), out=out)
+    return out.reshape(-1)
 
 
 class Assembler:
@@ -114,16 +121,17 @@ class Assembler:
         )
         block_ptr = np.zeros(counts.size + 1, dtype=np.int64)
         np.cumsum(counts, out=block_ptr[1:])
-        rank = np.arange(n_blocks) - block_ptr[rows]
-        p = np.arange(b)[None, :, None]
-        q = np.arange(b)[None, None, :]
-        row_len = (b * counts[rows])[:, None, None]
-        pos = b * b * block_ptr[rows][:, None, None] + p * row_len + b * rank[:, None, None] + q
+        # CSR order: block row i, then row p of the 6 x 6 block, then the row's
+        # blocks r (sorted columns), then q; one "segment" per (i, p, r)
+        seg_row = np.repeat(np.arange(counts.size), b * counts)
+        seg_start = np.repeat(b * block_ptr[:-1], b * counts)
+        k = np.arange(b * n_blocks) - seg_start
+        row_count = counts[seg_row]
+        p, r = np.divmod(k, row_count)
+        block = block_ptr[seg_row] + r
         nnz_idx = _index_dtype(b * b * n_blocks + 1)
-        self._csr_perm = np.empty(b * b * n_blocks, dtype=nnz_idx)
-        self._csr_perm[pos.ravel()] = np.arange(b * b * n_blocks, dtype=nnz_idx)
-        self._indices = np.empty(b * b * n_blocks, dtype=nnz_idx)
-        self._indices[pos.ravel()] = np.broadcast_to(b * cols[:, None, None] + q, pos.shape).ravel()
+        self._csr_perm = _add_lanes((b * b * block + b * p).astype(nnz_idx))
+        self._indices = _add_lanes((b * cols[block]).astype(nnz_idx))
         row_starts = b * b * block_ptr[:-1, None] + np.arange(b) * (b * counts)[:, None]
         self._indptr = np.append(row_starts.ravel(), b * b * n_blocks).astype(nnz_idx)
         del self._perm, self._starts
