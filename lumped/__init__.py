@@ -7,7 +7,10 @@ Pipeline, one module per job:
 - :mod:`lumped.kinematics` -- rigid-body maps ``u = T(p) q``;
 - :mod:`lumped.assembly` -- mass, stiffness, damping and base-input matrices;
 - :mod:`lumped.modes` -- undamped and damped modes;
-- :mod:`lumped.tables` -- text tables for the command line.
+- :mod:`lumped.excitation`, :mod:`lumped.frf`, :mod:`lumped.random` -- base excitation,
+  transmissibility and random response (with :mod:`lumped.iso2631`, :mod:`lumped.iso8608`);
+- :mod:`lumped.variants`, :mod:`lumped.sweep` -- parametric studies;
+- :mod:`lumped.tables`, :mod:`lumped.plots` -- text tables and PSD figures.
 
 The rigid-body state is ``q = [x, y, z, rx, ry, rz]`` about the centroid, SI units.
 """

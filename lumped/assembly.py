@@ -134,25 +134,81 @@ def mass_matrix(body: RigidBody) -> np.ndarray:
     return M
 
 
+def stack_mount_arrays(models: Sequence[LumpedModel]) -> MountArrays:
+    """The mounts of several models stacked for batched assembly (index ``v`` = model).
+
+    Parameters
+    ----------
+    models : sequence of LumpedModel, length n_var
+        All with the same number of mounts ``n``.
+
+    Returns
+    -------
+    MountArrays
+        Every array with a leading ``n_var`` axis: ``T`` (n_var, n, 3, 6), ``R``
+        (n_var, n, 3, 3), ``k, c, kr, cr`` (n_var, n, 3), ``eta`` (n_var, n).
+    """
+    counts = sorted({len(m.mounts) for m in models})
+    if len(counts) != 1:
+        raise ValueError(f"models must have the same number of mounts, found {counts}")
+    shape = (len(models), counts[0])
+
+    def get(name: str, tail: tuple[int, ...]) -> np.ndarray:
+        values = [getattr(mount, name) for m in models for mount in m.mounts]
+        return np.array(values, dtype=float).reshape(*shape, *tail)
+
+    centroids = np.array([m.body.centroid for m in models])
+    arms = get("position", (3,)) - centroids[:, None, :]
+    T = rigid_transform(arms.reshape(-1, 3), np.zeros(3)).reshape(*shape, 3, 6)
+    return MountArrays(T=T, R=get("axes", (3, 3)), k=get("stiffness", (3,)),
+                       c=get("damping", (3,)), kr=get("rotational_stiffness", (3,)),
+                       cr=get("rotational_damping", (3,)), eta=get("loss_factor", ()))
+
+
 def spring_matrix(arrays: MountArrays, k: np.ndarray, kr: np.ndarray) -> np.ndarray:
     """``sum_n T_n^T R_n^T diag(k_n) R_n T_n`` plus the rotational springs ``kr``.
 
     Parameters
     ----------
     arrays : MountArrays
-    k : (n, 3) float
+        One model's (n, ...) arrays, or stacked (..., n, ...) ones
+        (:func:`stack_mount_arrays`).
+    k : (..., n, 3) float
         Translational coefficients along the local axes.
-    kr : (n, 3) float
+    kr : (..., n, 3) float
         Rotational coefficients about the local axes.
 
     Returns
     -------
-    (6, 6) float
+    (..., 6, 6) float
     """
-    G = np.einsum("nij,njk->nik", arrays.R, arrays.T)  # (n, 3, 6) local displacement map
-    out = np.einsum("nia,ni,nib->ab", G, k, G)
-    out[3:, 3:] += np.einsum("nia,ni,nib->ab", arrays.R, kr, arrays.R)
+    G = np.einsum("...nij,...njk->...nik", arrays.R, arrays.T)  # local displacement map
+    out = np.einsum("...nia,...ni,...nib->...ab", G, k, G)
+    out[..., 3:, 3:] += np.einsum("...nia,...ni,...nib->...ab", arrays.R, kr, arrays.R)
     return out
+
+
+def assemble_batch(
+    models: Sequence[LumpedModel],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``M, K, C, H`` of several models with the same number of mounts, at once.
+
+    Parameters
+    ----------
+    models : sequence of LumpedModel, length n_var
+
+    Returns
+    -------
+    M, K, C, H : (n_var, 6, 6) float
+        As :func:`assemble` for each model.
+    """
+    a = stack_mount_arrays(models)
+    eta = a.eta[..., None]
+    M = np.zeros((len(models), 6, 6))
+    M[:, :3, :3] = np.array([m.body.mass for m in models])[:, None, None] * np.eye(3)
+    M[:, 3:, 3:] = np.array([m.body.inertia for m in models])
+    return (M, spring_matrix(a, a.k, a.kr), spring_matrix(a, a.c, a.cr),
+            spring_matrix(a, eta * a.k, eta * a.kr))
 
 
 def assemble(model: LumpedModel) -> SystemMatrices:
@@ -219,14 +275,49 @@ def base_matrices(
     ModelError
         Unknown mount name or direction.
     """
-    a = mount_arrays(model)
     idx, axis = _resolve_inputs(model, inputs)
+    return _input_columns(mount_arrays(model), idx, axis)
+
+
+def base_matrices_batch(
+    models: Sequence[LumpedModel], inputs: Sequence[Sequence[BaseInput]]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`base_matrices` of several models at once.
+
+    Parameters
+    ----------
+    models : sequence of LumpedModel, length n_var
+        All with the same number of mounts.
+    inputs : sequence of sequences of BaseInput
+        Per model, its m inputs (the same m for all).
+
+    Returns
+    -------
+    Kp, Cp, Hp : (n_var, 6, m) float
+    """
+    resolved = [_resolve_inputs(m, i) for m, i in zip(models, inputs, strict=True)]
+    idx = np.array([r[0] for r in resolved], dtype=int).reshape(len(models), -1)
+    axis = np.array([r[1] for r in resolved], dtype=int).reshape(len(models), -1)
+    return _input_columns(stack_mount_arrays(models), idx, axis)
+
+
+def _input_columns(
+    a: MountArrays, idx: np.ndarray, axis: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns ``(R T)[d, :] * coefficient_d`` of inputs (mount ``idx``, local axis ``axis``).
+
+    ``a`` holds (..., n, ...) arrays, ``idx`` and ``axis`` are (..., m); returns three
+    (..., 6, m) arrays (elastic, viscous, hysteretic).
+    """
+    lead = np.indices(idx.shape[:-1]).reshape(idx.ndim - 1, *idx.shape[:-1], 1)
+    sel = (*lead, idx)
     # column j: T_i^T R_i^T e_d * coefficient_d, with R_i^T e_d = R_i[d, :]
-    G = np.einsum("mj,mja->ma", a.R[idx, axis], a.T[idx])  # (m, 6) = (R T)[d, :]
-    k = a.k[idx, axis]
-    c = a.c[idx, axis]
-    h = a.eta[idx] * k
-    return (G * k[:, None]).T, (G * c[:, None]).T, (G * h[:, None]).T
+    G = np.einsum("...mj,...mja->...ma", a.R[(*sel, axis)], a.T[sel])  # (..., m, 6)
+    k = a.k[(*sel, axis)]
+    c = a.c[(*sel, axis)]
+    h = a.eta[sel] * k
+    Kp, Cp, Hp = (np.swapaxes(G * v[..., None], -1, -2) for v in (k, c, h))
+    return Kp, Cp, Hp
 
 
 def _resolve_inputs(

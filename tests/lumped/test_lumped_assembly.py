@@ -260,3 +260,29 @@ def test_relabelled_axes_give_the_same_named_modes():
 def test_axis_labels_must_be_a_permutation():
     with pytest.raises(ValueError, match="permutation of x, y, z"):
         AxisLabels(lateral="x", vertical="x", longitudinal="z")
+
+
+def test_batched_assembly_equals_one_model_at_a_time():
+    # Different positions, axes, stiffness, damping, loss factors and centroids per model:
+    # the stacked einsum must reproduce assemble/base_matrices of each model (same sums in
+    # the same order: equal to round-off, 1e-14 relative).
+    from lumped.assembly import assemble_batch, base_matrices_batch
+
+    rng = np.random.default_rng(5)
+    models, inputs = [], []
+    for v in range(4):
+        body = RigidBody(100.0 + v, rng.normal(size=3), np.diag([10.0, 12.0, 15.0]) + v)
+        mounts = [Mount(f"m{i}", rng.normal(size=3), rng.uniform(1e4, 1e5, 3),
+                        rng.uniform(0, 100, 3), Rotation.random(random_state=v + 10 * i)
+                        .as_matrix(), rng.uniform(0, 1e3, 3), rng.uniform(0, 1, 3),
+                        loss_factor=0.05 * i) for i in range(3)]
+        models.append(LumpedModel(body, mounts))
+        inputs.append([BaseInput(f"m{(i + v) % 3}", "xyz"[i]) for i in range(3)])
+    M, K, C, H = assemble_batch(models)
+    Kp, Cp, Hp = base_matrices_batch(models, inputs)
+    for v, model in enumerate(models):
+        s = assemble(model)
+        for got, want in ((M[v], s.M), (K[v], s.K), (C[v], s.C), (H[v], s.H)):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-14 * np.abs(want).max())
+        for got, want in zip((Kp[v], Cp[v], Hp[v]), base_matrices(model, inputs[v])):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-14 * np.abs(want).max())

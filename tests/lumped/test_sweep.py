@@ -125,11 +125,17 @@ def test_cartesian_product_and_baseline() -> None:
     ({"layout.points": 4.0}, "also set layout.rear_half_spacing"),
     ({"layout.rear_half_spacing": 0.2}, "needs two mounts of group 'rear'"),
     ({"layout.front_half_spacing": -0.1}, ">= 0"),
-    ({"layout.front_half_spacing": 1e300}, "overflow float64"),
 ])
 def test_bad_settings_are_model_errors(model, assignment: dict, match: str) -> None:
     with pytest.raises(ModelError, match=match):
         apply_variant(model, assignment)
+
+
+def test_variant_whose_matrices_overflow_is_named(model) -> None:
+    # Finite settings whose k h^2 is not: (1e300)^2 overflows float64.
+    with pytest.raises(ModelError, match=r"--set layout\.front_half_spacing=1e\+300: the "
+                                         "assembled matrices overflow float64"):
+        run_sweep(model, [parse_setting("layout.front_half_spacing=0.5,1e300")])
 
 
 @pytest.mark.parametrize("text", ["mounts.rear.stiffness_scale", "k=", "k=1,a", "=1"])
