@@ -104,7 +104,10 @@ def _parse_mesh(t: Table, base_dir: Path) -> tuple[Mesh, float]:
     file = t.string("file")
     tolerance = t.number("tolerance", positive=True) if "tolerance" in t else None
     t.done()
-    mesh = read_mesh(base_dir / file)
+    try:
+        mesh = read_mesh(base_dir / file)
+    except ModelError as exc:
+        raise t.error("file", str(exc)) from None
     return mesh, default_tolerance(mesh.points) if tolerance is None else tolerance
 
 

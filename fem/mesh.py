@@ -146,7 +146,10 @@ def read_mesh(path: str | Path) -> Mesh:
 
     path = Path(path)
     if not path.is_file():
-        raise ModelError(f"{path}: mesh file not found")
+        what = "is a directory, expected a mesh file" if path.is_dir() else "mesh file not found"
+        raise ModelError(f"{path}: {what} (looked for {path.resolve()})")
+    if path.stat().st_size == 0:
+        raise ModelError(f"{path}: the mesh file is empty (no nodes, no cells)")
     if path.suffix.lower() == ".inp":
         _check_abaqus_sets(path)
     chatter = io.StringIO()
@@ -186,12 +189,15 @@ def _from_meshio(raw, source: str) -> Mesh:
     points = np.asarray(raw.points, dtype=float)
     if len(points) == 0:
         raise ModelError(f"{source}: the mesh has no nodes")
-    if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) == 0:
+    if points.ndim != 2 or points.shape[1] not in (2, 3):
         raise ModelError(f"{source}: expected nodes with 2 or 3 coordinates, found {points.shape}")
     if points.shape[1] == 2:
         points = np.column_stack([points, np.zeros(len(points))])
-    if not np.all(np.isfinite(points)):
-        raise ModelError(f"{source}: node coordinates contain nan or inf")
+    bad = np.flatnonzero(~np.isfinite(points).all(axis=1))
+    if len(bad):
+        more = f" ({len(bad) - 1} more node(s) alike)" if len(bad) > 1 else ""
+        raise ModelError(f"{source}: node {bad[0]} (0-based, in file order) has coordinates "
+                         f"{points[bad[0]].tolist()}; expected finite numbers{more}")
     blocks, first = [], 0
     for cb in raw.cells:
         conn = np.asarray(cb.data, dtype=int).reshape(len(cb.data), -1)

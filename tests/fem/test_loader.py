@@ -177,3 +177,10 @@ def test_explicit_tolerance(tmp_path):
     text = text.replace('position = [0.5, 0.5, 0.0]', 'position = [0.5, 0.5, 0.2]')
     model = load_fe_model(_write(tmp_path, text))
     np.testing.assert_allclose(model.point_masses[0].position, [0.5, 0.5, 0.2])
+
+
+def test_mesh_errors_name_the_model_file_and_key(tmp_path):
+    path = _write(tmp_path, _sub('file = "m.inp"', 'file = "gone.msh"'))
+    with pytest.raises(ModelError, match=r"m\.toml: mesh\.file: .*gone\.msh: mesh file not found "
+                                         r"\(looked for .*gone\.msh\)"):
+        load_fe_model(path)

@@ -123,3 +123,20 @@ def test_abaqus_set_defined_twice_is_rejected(tmp_path):
                      {"plate": [np.arange(2), np.arange(1)]})
     with pytest.raises(ModelError, match=r"twice\.inp: line \d+: ELSET plate is defined again"):
         read_mesh(path)
+
+
+def test_empty_file_and_directory_are_named(tmp_path):
+    (tmp_path / "empty.msh").write_text("")
+    with pytest.raises(ModelError, match=r"empty\.msh: the mesh file is empty"):
+        read_mesh(tmp_path / "empty.msh")
+    (tmp_path / "dir.msh").mkdir()
+    with pytest.raises(ModelError, match=r"dir\.msh: is a directory, expected a mesh file"):
+        read_mesh(tmp_path / "dir.msh")
+
+
+def test_non_finite_node_is_named(tmp_path):
+    pts, quads = plate_grid(1.0, 1.0, 1, 1)
+    pts[2, 1] = np.nan
+    path = write_inp(tmp_path / "n.inp", pts, [("quad", quads)])
+    with pytest.raises(ModelError, match=r"n\.inp: node 2 .* \[0\.0, nan, 0\.0\]; expected finite"):
+        read_mesh(path)
