@@ -37,6 +37,9 @@ from scipy.optimize import linear_sum_assignment
 #: candidates while pure panel modes (rigid fraction of a few per cent) stay out.
 RIGID_THRESHOLD = 0.3
 
+#: Smallest MAC of an accepted pair: an assignment below it is no correlation.
+MIN_PAIR_MAC = 0.5
+
 
 @dataclass(frozen=True, eq=False)
 class RigidProjection:
@@ -199,13 +202,15 @@ def pair_modes(
     fe_frequencies_hz: np.ndarray,
     rigid_fraction: np.ndarray,
     threshold: float = RIGID_THRESHOLD,
+    min_mac: float = MIN_PAIR_MAC,
 ) -> tuple[Pair, ...]:
     """One-to-one pairing of lumped and FE modes maximising the total MAC.
 
     Only FE modes with ``rigid_fraction > threshold`` take part; the
     assignment (Hungarian algorithm) maximises the sum of the MAC values of the
-    pairs.  When fewer eligible FE modes than lumped modes exist, some lumped
-    modes stay unpaired.
+    pairs, and assigned pairs with a MAC below ``min_mac`` are dropped.  When
+    fewer eligible FE modes than lumped modes exist, or the best partner is
+    uncorrelated, some lumped modes stay unpaired.
 
     Parameters
     ----------
@@ -215,6 +220,7 @@ def pair_modes(
     fe_frequencies_hz : (n,) float [Hz]
     rigid_fraction : (n,) float
     threshold : float
+    min_mac : float
 
     Returns
     -------
@@ -230,6 +236,8 @@ def pair_modes(
     pairs = []
     for i, jj in zip(rows, cols):
         j = int(eligible[jj])
+        if mac_matrix[i, j] < min_mac:
+            continue
         f_l, f_fe = float(lumped_frequencies_hz[i]), float(fe_frequencies_hz[j])
         error = 100.0 * (f_fe - f_l) / f_l if f_l > 0.0 else float("nan")
         pairs.append(Pair(lumped=int(i), fe=j, mac=float(mac_matrix[i, j]),
@@ -260,6 +268,8 @@ class Comparison:
     pairs : tuple of Pair
     threshold : float
         Rigid fraction above which FE modes were eligible for pairing.
+    min_mac : float
+        Smallest MAC of an accepted pair.
     """
 
     lumped_frequencies_hz: np.ndarray
@@ -272,6 +282,7 @@ class Comparison:
     energy_share: np.ndarray
     pairs: tuple[Pair, ...]
     threshold: float
+    min_mac: float = MIN_PAIR_MAC
 
     @property
     def rigid_fraction(self) -> np.ndarray:
@@ -307,6 +318,7 @@ class Comparison:
             "cross_orthogonality": self.cross_orthogonality,
             "energy_share": self.energy_share,
             "rigid_threshold": self.threshold,
+            "min_pair_mac": self.min_mac,
             "pairs": [
                 {"lumped": p.lumped, "fe": p.fe, "mac": p.mac,
                  "weighted_mac": float(self.weighted_mac[p.lumped, p.fe]),
@@ -328,6 +340,7 @@ def compare(
     M,
     rigid: np.ndarray,
     threshold: float = RIGID_THRESHOLD,
+    min_mac: float = MIN_PAIR_MAC,
 ) -> Comparison:
     """Project, correlate and pair FE modes with lumped modes.
 
@@ -344,6 +357,8 @@ def compare(
         Rigid-body vectors about the reference point (the FE centroid).
     threshold : float
         Rigid fraction above which an FE mode may be paired.
+    min_mac : float
+        Smallest MAC of an accepted pair.
 
     Returns
     -------
@@ -363,8 +378,9 @@ def compare(
         weighted_mac=weighted_mac(lumped_shapes, proj.q, proj.M_r),
         cross_orthogonality=cross_orthogonality(lumped_shapes, proj.q, proj.M_r),
         energy_share=energy_share(lumped_shapes, proj),
-        pairs=pair_modes(m, fl, ff, proj.rigid_fraction, threshold),
+        pairs=pair_modes(m, fl, ff, proj.rigid_fraction, threshold, min_mac),
         threshold=threshold,
+        min_mac=min_mac,
     )
 
 

@@ -180,8 +180,7 @@ def analyse(
     if stiffness_scale != 1.0:
         model = scale_stiffness(model, stiffness_scale)
     system = build_system(model)
-    parts = getattr(system, "mass_parts", None)
-    mass = mass_properties(system.M, system.coords, parts)
+    mass = mass_properties(system.M, system.coords, system.mass_parts)
     progress(1, _STEPS, "lumped model and its modes")
     lumped = lumped_from_fe(model, system, mass)
     lmodes = undamped_modes(lumped)
@@ -192,10 +191,7 @@ def analyse(
         fe = fe_modes(model, system, wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
                              fe.shapes, system.M, R, threshold)
-        enough = len(comparison.pairs) >= len(lmodes.frequencies_hz)
-        # Past BAND times the highest lumped frequency more modes cannot add partners.
-        beyond = fe.frequencies_hz[-1] > BAND * lmodes.frequencies_hz.max()
-        if count or enough or beyond or wanted >= MAX_FE_MODES or wanted >= system.ndof // 2:
+        if count or not _more_modes_needed(comparison, wanted, system.ndof):
             break
         wanted *= 2
     progress(3, _STEPS, "cross-check")
@@ -204,6 +200,15 @@ def analyse(
                                    fe.eigenvalues)
     return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels, share,
                       stiffness_scale)
+
+
+def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool:
+    """Some lumped mode is unpaired and more FE modes could still supply a partner."""
+    if len(comparison.pairs) >= len(comparison.lumped_frequencies_hz):
+        return False
+    # Past BAND times the highest lumped frequency more modes cannot add partners.
+    beyond = comparison.fe_frequencies_hz[-1] > BAND * comparison.lumped_frequencies_hz.max()
+    return not (beyond or computed >= MAX_FE_MODES or computed >= ndof // 2)
 
 
 def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:

@@ -232,3 +232,12 @@ def test_zero_frequency_lumped_mode_has_no_error_and_json_stays_valid():
     c = compare(np.array([0.0, 1, 2, 3, 4, 5]), q, np.arange(1.0, 7.0), rigid @ q, M, rigid)
     assert np.isnan(c.pairs[0].frequency_error_pct)
     assert '"frequency_error_pct": null' in dump_json(c.as_dict())
+
+
+def test_uncorrelated_assignments_are_not_pairs():
+    # Lumped mode 1 has only a MAC-0.1 candidate left: the assignment gives it one, but a
+    # pair below MIN_PAIR_MAC (0.5) is no correlation and is dropped.
+    m = np.array([[0.95, 0.0], [0.0, 0.1]])
+    pairs = pair_modes(m, np.ones(2), np.ones(2), np.ones(2))
+    assert [(p.lumped, p.fe) for p in pairs] == [(0, 0)]
+    assert len(pair_modes(m, np.ones(2), np.ones(2), np.ones(2), min_mac=0.05)) == 2

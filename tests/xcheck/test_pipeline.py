@@ -122,3 +122,15 @@ def test_lumped_mode_set_is_the_rigid_motion_of_each_lumped_mode(box_model):
     proj = rigid_projection(dofs, result.system.M, R)
     np.testing.assert_allclose(proj.rigid_fraction, 1.0, rtol=1e-12)
     np.testing.assert_allclose(proj.q, result.lumped_modes.shapes, atol=1e-12)
+
+
+def test_mode_search_doubles_until_every_lumped_mode_is_paired(make_box, monkeypatch):
+    # The box's sixth mount mode is FE mode 18 (panel modes come first): starting from 4
+    # modes the search must double 4 -> 8 -> 16 -> 32 and then stop.
+    monkeypatch.setattr(pipeline, "DEFAULT_FE_MODES", 4)
+    result = pipeline.analyse(make_box(modes=4))
+    c = result.comparison
+    assert len(c.fe_frequencies_hz) == 32
+    assert len(c.pairs) == 6
+    assert max(p.fe for p in c.pairs) >= 16
+    assert min(p.mac for p in c.pairs) > 0.9
