@@ -81,11 +81,11 @@ def parse_surface_masses(tables: Iterable[Table], loc: Locator, claimed: np.ndar
             ref = int(nodes[np.argmin(np.linalg.norm(loc.mesh.points[nodes] - centroid, axis=1))])
             if len(nodes) > 1:
                 new_links.append(RigidLink(f"{name} ({set_name})", ref, nodes[nodes != ref]))
+                _check_disjoint(links + tuple(new_links), t)
         else:
             ref, _ = loc.nearest(centroid)
         t.done()
         masses.append(PointMass(name, m, inertia, np.array([ref]), centroid))
-    _check_disjoint(links + tuple(new_links))
     return tuple(masses), tuple(new_links)
 
 
@@ -108,18 +108,23 @@ def parse_rigid_links(tables: Iterable[Table], loc: Locator,
         if len(slaves) == 0:
             raise t.error("set", f"set {name!r} has no node besides the reference {ref}")
         links.append(RigidLink(name, ref, slaves))
-    _check_disjoint(tuple(links))
+        _check_disjoint(tuple(links), t)
     return tuple(links)
 
 
-def _check_disjoint(links: tuple[RigidLink, ...]) -> None:
-    owner: dict[int, str] = {}
-    for link in links:
-        for n in np.concatenate([[link.reference], link.nodes]).tolist():
-            if n in owner and owner[n] != link.name:
-                raise ModelError(f"rigid links {owner[n]!r} and {link.name!r} share node {n}; "
-                                 "expected disjoint sets (merge them into one set)")
-            owner[n] = link.name
+def _check_disjoint(links: tuple[RigidLink, ...], t: Table) -> None:
+    """Rigid links must not share nodes; ``t`` is the entry that made the last link."""
+    nodes = [np.concatenate([[link.reference], link.nodes]) for link in links]
+    every = np.concatenate(nodes)
+    owner = np.repeat(np.arange(len(links)), [len(n) for n in nodes])
+    values, counts = np.unique(every, return_counts=True)
+    shared = values[counts > 1]
+    if len(shared):
+        node = int(shared[0])
+        first, second = owner[every == node][:2]
+        raise t.error("set", f"rigid links {links[first].name!r} and {links[second].name!r} "
+                             f"share node {node}; expected disjoint sets (merge them into one "
+                             "set)")
 
 
 def parse_mounts_fe(tables: Iterable[Table], loc: Locator) -> tuple[MountAttachment, ...]:
@@ -130,9 +135,15 @@ def parse_mounts_fe(tables: Iterable[Table], loc: Locator) -> tuple[MountAttachm
                  for t, m in zip(tables, mounts))
 
 
-def parse_supports(tables: Iterable[Table], loc: Locator,
-                   claimed: np.ndarray) -> tuple[Support, ...]:
-    """The ``[[supports]]``: fixed DOFs (default all six) of the nodes of a set."""
+def parse_supports(tables: Iterable[Table], loc: Locator, claimed: np.ndarray,
+                   links: tuple[RigidLink, ...] = ()) -> tuple[Support, ...]:
+    """The ``[[supports]]``: fixed DOFs (default all six) of the nodes of a set.
+
+    A support may not fix a slave node of one of ``links`` (its DOFs are not
+    unknowns of the model; the link's reference node can be fixed instead).
+    """
+    slaves = np.concatenate([link.nodes for link in links]) if links else np.empty(0, int)
+    owner = np.repeat(np.arange(len(links)), [len(link.nodes) for link in links])
     out = []
     for t in tables:
         name, nodes = loc.set_nodes(t, claimed)
@@ -141,6 +152,13 @@ def parse_supports(tables: Iterable[Table], loc: Locator,
             raise t.error("dofs", f"expected a non-empty list of {', '.join(DOF_NAMES)}, "
                                   f"found {names!r}")
         t.done()
+        linked = np.flatnonzero(np.isin(slaves, nodes))
+        if len(linked):
+            link = links[owner[linked[0]]]
+            raise t.error("set", f"set {name!r} holds node {slaves[linked[0]]}, a slave of a "
+                                 f"rigid link ({link.name!r}; {len(linked)} such node(s)); "
+                                 "expected nodes free of rigid links or the link's reference "
+                                 f"node ({link.reference})")
         out.append(Support(name, nodes, tuple(sorted({DOF_NAMES.index(n) for n in names}))))
     return tuple(out)
 

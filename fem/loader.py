@@ -88,7 +88,7 @@ def model_from_dict(
                                                 base_dir, links)
     mounts = parse_mounts_fe(root.tables("mounts"), loc)
     springs = parse_springs(root.tables("springs"), loc, claimed)
-    supports = parse_supports(root.tables("supports"), loc, claimed)
+    supports = parse_supports(root.tables("supports"), loc, claimed, links + extra_links)
     points = parse_points(root.tables("points"))
     modes = _parse_modes(root.table("modes", required=False))
     root.done()

@@ -157,11 +157,16 @@ def test_support_on_a_rigid_link_slave_is_rejected(tmp_path):
     path = _rigid_floor_model(tmp_path, extra='\n[[supports]]\nset = "corners"\n')
     with pytest.raises(ModelError, match="slave of a rigid link"):
         build_system(load_fe_model(path))
+    # found when the file is read, naming the entry
+    with pytest.raises(ModelError, match=r"supports\[\d\]\.set: set 'corners' holds node"):
+        load_fe_model(path)
 
 
 def test_overlapping_rigid_links_rejected(tmp_path):
     path = _rigid_floor_model(tmp_path, extra='\n[[rigid_links]]\nset = "corners"\n')
     with pytest.raises(ModelError, match="share node"):
+        load_fe_model(path)
+    with pytest.raises(ModelError, match=r"floor\.toml: rigid_links\[1\]\.set: rigid links"):
         load_fe_model(path)
 
 
