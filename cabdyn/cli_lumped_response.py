@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cabdyn.cli_lumped import load
+
 
 def register(subparsers: Any) -> None:
     """Add ``response`` and ``sweep`` to the ``lumped`` group's ``subparsers``."""
@@ -47,12 +49,6 @@ def register(subparsers: Any) -> None:
     s.add_argument("--csv", metavar="FILE", help="also write the table as CSV")
     s.add_argument("--markdown", metavar="FILE", help="also write the table as Markdown")
     s.set_defaults(handler=run_sweep)
-
-
-def _load(path: str | None) -> Any:
-    from lumped.loader import builtin_model_path, load_model
-
-    return load_model(builtin_model_path() if path is None else path)
 
 
 def response_report(model: Any, response: Any) -> dict[str, Any]:
@@ -110,7 +106,7 @@ def run_response(args: argparse.Namespace) -> int:
     from cabdyn.outputs import dump_json, staged_directory
     from lumped.random import random_response
 
-    model = _load(args.model)
+    model = load(args.model)
     response = random_response(model)
     if args.plot:
         from lumped.plots import plot_location_psd
@@ -139,7 +135,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     from lumped.sweep import csv_text, markdown_table, parse_setting
     from lumped.sweep import run_sweep as sweep
 
-    model = _load(args.model)
+    model = load(args.model)
     settings = [parse_setting(text) for text in args.settings]
     result = sweep(model, settings, args.at, progress=stderr_progress())
     table = markdown_table(result)

@@ -16,7 +16,7 @@ import numpy as np
 
 from lumped.loader import builtin_model_path, load_model
 from lumped.model import LumpedModel
-from lumped.modes import DampedModes, Modes, damped_modes, undamped_modes
+from lumped.modes import DampedModes, Modes, damped_modes, motion_frequencies, undamped_modes
 from lumped.sweep import apply_variant
 from lumped.tables import modes_table
 
@@ -53,18 +53,13 @@ class LayoutModes:
     damped : DampedModes
     motion_hz : (6,) float [Hz]
         Per DOF ``[x, y, z, rx, ry, rz]``, the frequency of the mode holding the
-        largest kinetic-energy share of that DOF (:func:`motion_frequencies`).
+        largest kinetic-energy share of that DOF (:func:`lumped.modes.motion_frequencies`).
     """
 
     name: str
     modes: Modes
     damped: DampedModes
     motion_hz: np.ndarray
-
-
-def motion_frequencies(modes: Modes) -> np.ndarray:
-    """Per DOF, the natural frequency of the mode with its largest energy share: (6,) [Hz]."""
-    return modes.frequencies_hz[np.argmax(modes.energy_pct, axis=0)]
 
 
 def layout_modes(model: LumpedModel, name: str, settings: dict[str, float]) -> LayoutModes:

@@ -30,7 +30,7 @@ import numpy as np
 
 from lumped.loader import builtin_model_path, load_model
 from lumped.model import LumpedModel
-from lumped.modes import Modes, undamped_modes
+from lumped.modes import motion_frequencies, undamped_modes
 from lumped.sweep import Setting, SweepResult, apply_variant, run_sweep
 
 #: DOF indices in the row order of the thesis's tables: bounce, longitudinal,
@@ -78,7 +78,7 @@ class Study:
         ISO 2631-1 vibration total value on the fine grid.
     motion_hz : (n_var, 6) float [Hz]
         Per DOF, the natural frequency of the mode with the largest kinetic-energy
-        share of that DOF (:func:`motion_frequencies`).
+        share of that DOF (:func:`lumped.modes.motion_frequencies`).
     """
 
     title: str
@@ -106,11 +106,6 @@ class ParametricStudies:
     front_spacing: Study
     four_point: Study
     seat: Study
-
-
-def motion_frequencies(modes: Modes) -> np.ndarray:
-    """Per DOF, the natural frequency of the mode with its largest energy share: (6,) [Hz]."""
-    return modes.frequencies_hz[np.argmax(modes.energy_pct, axis=0)]
 
 
 def fine_model(model: LumpedModel, step: float = FINE_STEP_HZ) -> LumpedModel:

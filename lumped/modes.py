@@ -169,6 +169,24 @@ def dominant_labels(energy_pct: np.ndarray, axes: AxisLabels) -> tuple[str, ...]
     return tuple(labels)
 
 
+def motion_frequencies(modes: Modes) -> np.ndarray:
+    """Per DOF, the natural frequency of the mode holding its largest kinetic-energy share.
+
+    With light damping this is where the DOF's response spectrum peaks when that mode
+    dominates it.
+
+    Parameters
+    ----------
+    modes : Modes
+
+    Returns
+    -------
+    (6,) float [Hz]
+        In DOF order ``[x, y, z, rx, ry, rz]``.
+    """
+    return modes.frequencies_hz[np.argmax(modes.energy_pct, axis=0)]
+
+
 def damped_modes(system: SystemMatrices | LumpedModel, max_iter: int = 50) -> DampedModes:
     """Complex modes of the damped system (viscous plus equivalent hysteretic).
 

@@ -286,3 +286,16 @@ def test_batched_assembly_equals_one_model_at_a_time():
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-14 * np.abs(want).max())
         for got, want in zip((Kp[v], Cp[v], Hp[v]), base_matrices(model, inputs[v])):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-14 * np.abs(want).max())
+
+
+def test_motion_frequencies_of_a_decoupled_layout():
+    # Each DOF of the symmetric layout is a mode of its own (closed forms as in
+    # test_symmetric_layout_closed_form), so per DOF the frequency is that DOF's own.
+    from lumped.modes import motion_frequencies
+
+    kx, ky, kz, p, s = 1.0e5, 4.0e5, 2.0e5, 0.6, 0.9
+    m, (Ix, Iy, Iz) = 500.0, (300.0, 350.0, 420.0)
+    omega2 = [4 * kx / m, 4 * ky / m, 4 * kz / m, 4 * ky * s**2 / Ix,
+              4 * (kx * s**2 + kz * p**2) / Iy, 4 * ky * p**2 / Iz]
+    got = motion_frequencies(undamped_modes(symmetric_model(kx, ky, kz, p, s)))
+    np.testing.assert_allclose(got, np.sqrt(omega2) / (2 * np.pi), rtol=RTOL)
