@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -51,11 +52,16 @@ def surface_mass_properties(
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"{path}: surface file not found")
+    chatter = io.StringIO()  # trimesh and the readers it calls print on bad input
     try:
-        with contextlib.redirect_stdout(io.StringIO()):
+        with (contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter),
+              warnings.catch_warnings()):
+            warnings.simplefilter("ignore", DeprecationWarning)  # trimesh's meshio fallback
             surf = trimesh.load(path, force="mesh")
     except (SystemExit, Exception) as exc:
-        raise ModelError(f"{path}: cannot read the surface file ({exc})") from None
+        detail = " ".join(f"{exc}".split())[:200] or type(exc).__name__
+        raise ModelError(f"{path}: cannot read the surface file ({detail}); expected a closed "
+                         "triangle surface trimesh reads (STL, OBJ, PLY, OFF, GLB, ...)") from None
     if not isinstance(surf, trimesh.Trimesh) or len(surf.faces) == 0:
         raise ModelError(f"{path}: expected a triangle surface, found no faces")
     if not surf.is_watertight:

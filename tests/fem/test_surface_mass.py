@@ -68,6 +68,16 @@ def test_open_surface_rejected(tmp_path):
         surface_mass_properties(tmp_path / "open.stl", RHO)
 
 
+@pytest.mark.parametrize("name, text", [("junk.msh", "not a surface\n"),
+                                        ("junk.stl", "solid x\nfacet normal oops\n")])
+def test_unreadable_surface_is_named_and_quiet(tmp_path, capsys, name, text):
+    (tmp_path / name).write_text(text)
+    with pytest.raises(ModelError, match=rf"{name}: (cannot read|expected a triangle surface)"):
+        surface_mass_properties(tmp_path / name, RHO)
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""      # the readers' chatter is captured
+
+
 def _model(tmp_path, attach):
     pts, quads = plate_grid(1.0, 1.0, 2, 2)
     write_inp(tmp_path / "p.inp", pts, [("quad", quads)], {"plate": [np.arange(4)]},
