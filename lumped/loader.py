@@ -24,6 +24,8 @@ import numpy as np
 
 from cabdyn.errors import ModelError
 from cabdyn.schema import Table, load_toml
+from lumped.assembly import assemble
+from lumped.excitation import Excitation, parse_excitation
 from lumped.model import AxisLabels, LumpedModel, Mount, Point, RigidBody
 
 #: Relative tolerance of the symmetry, orthonormality and triangle-inequality checks.
@@ -107,8 +109,6 @@ def check_finite_matrices(model: LumpedModel, where: str) -> None:
     ------
     ModelError
     """
-    from lumped.assembly import assemble
-
     s = assemble(model)
     bad = [name for name in ("K", "C", "H") if not np.all(np.isfinite(getattr(s, name)))]
     if bad:
@@ -229,24 +229,16 @@ def _name(t: Table) -> str:
     return name
 
 
-def _parse_excitation(table: Table | None, base_dir: Path) -> object | None:
-    """Delegate ``[excitation]`` to :func:`lumped.excitation.parse_excitation`."""
-    if table is None:
-        return None
-    try:
-        from lumped.excitation import parse_excitation
-    except ModuleNotFoundError as exc:
-        if exc.name != "lumped.excitation":
-            raise
-        raise table.error(None, "excitation tables are not supported by this version") from None
-    return parse_excitation(table, base_dir)
+def _parse_excitation(table: Table | None, base_dir: Path) -> Excitation | None:
+    """The optional ``[excitation]`` table (:func:`lumped.excitation.parse_excitation`)."""
+    return None if table is None else parse_excitation(table, base_dir)
 
 
-def _check_excitation_mounts(excitation: object | None, mounts: tuple[Mount, ...],
+def _check_excitation_mounts(excitation: Excitation | None, mounts: tuple[Mount, ...],
                              source: str) -> None:
     """Every excitation input must name one of the model's mounts."""
     names = [m.name for m in mounts]
-    for item in getattr(excitation, "inputs", ()):
+    for item in excitation.inputs if excitation is not None else ():
         if item.mount not in names:
             head = f"{source}: " if source else ""
             raise ModelError(

@@ -16,8 +16,12 @@ import dataclasses
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # lumped.excitation imports this module
+    from lumped.excitation import Excitation
 
 #: Storage order of the rigid-body degrees of freedom.
 DOFS: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
@@ -181,8 +185,8 @@ class LumpedModel:
     mounts : tuple of Mount
     points : tuple of Point
     axes : AxisLabels
-    excitation : object or None
-        An excitation description from :func:`lumped.excitation.parse_excitation`.
+    excitation : Excitation or None
+        The random base excitation (:func:`lumped.excitation.parse_excitation`).
     source : Path or None
         The model file it was read from.
     """
@@ -191,7 +195,7 @@ class LumpedModel:
     mounts: tuple[Mount, ...]
     points: tuple[Point, ...] = ()
     axes: AxisLabels = AxisLabels()
-    excitation: object | None = None
+    excitation: Excitation | None = None
     source: Path | None = None
 
     def __post_init__(self) -> None:

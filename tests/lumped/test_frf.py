@@ -133,3 +133,30 @@ def test_frequency_response_points_use_the_seat_transform() -> None:
     ux = Hc[:, 0] + Hc[:, 4] * d[2] - Hc[:, 5] * d[1]
     assert np.allclose(fr.points["driver-seat"][:, 1, 0], uy, rtol=1e-12)
     assert np.allclose(fr.points["driver-seat"][:, 0, 0], ux, rtol=1e-12)
+
+
+def test_public_helpers_agree_with_the_transmissibility() -> None:
+    # Z(w) H(jw) = Kp + j(w Cp + Hp) (definition of H); point_motion is the translation part
+    # of the location transform; the diagonal of the full S_out is output_psd (same sums).
+    from lumped.kinematics import point_motion
+    from lumped.random import output_psd, output_spectral_matrix
+
+    model = _random_model(4)
+    s = assemble(model)
+    inputs = [BaseInput("m0", "y"), BaseInput("m2", "x")]
+    Kp, Cp, Hp = base_matrices(model, inputs)
+    f = np.array([0.5, 3.0, 12.0])
+    H = transmissibility(s.M, s.K, s.C, s.H, Kp, Cp, Hp, f)
+    w = 2 * np.pi * f[:, None, None]
+    np.testing.assert_allclose(s.dynamic_stiffness(f) @ H, Kp + 1j * (w * Cp + Hp),
+                               rtol=1e-10, atol=1e-10 * np.abs(Kp).max())
+    pts = np.array([[0.3, -0.2, 0.5], [1.0, 0.0, -0.4]])
+    q = np.random.default_rng(0).normal(size=(4, 6))
+    T = location_transform(pts, model.body.centroid)[:, :3, :]
+    np.testing.assert_allclose(point_motion(q, pts, model.body.centroid),
+                               np.einsum("nij,vj->vni", T, q), rtol=1e-14)
+    S_in = np.broadcast_to(np.array([[2.0, 0.5j], [-0.5j, 1.0]]), (3, 2, 2))
+    S = output_spectral_matrix(H, S_in)
+    np.testing.assert_allclose(np.diagonal(S, axis1=-2, axis2=-1).real, output_psd(H, S_in),
+                               rtol=1e-12)
+    np.testing.assert_allclose(S, np.conj(np.swapaxes(S, -1, -2)), rtol=1e-12)
