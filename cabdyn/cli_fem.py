@@ -132,4 +132,6 @@ def run_modes(args: argparse.Namespace) -> int:
 
 
 def _vec(values: Any) -> str:
+    if values is None:  # the centroid of a massless set
+        return f"{'-':>12}"
     return "  ".join(f"{v:12.6g}" for v in values)

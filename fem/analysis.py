@@ -126,6 +126,10 @@ def modal_analysis(
         parts (naming the nodes and sets).
     """
     system = system or build_system(model)
+    if not system.M.diagonal().sum() > 0.0:
+        raise ModelError(f"{model.source or model.mesh.source}: the model has no mass (every "
+                         "density and point mass is zero); expected a positive mass for "
+                         "natural modes")
     count = int(count or model.modes.count)
     expected = 0 if system.grounded else 6
     mechanism = connectivity_mechanism(model, system)

@@ -56,10 +56,14 @@ class MassProperties:
     by_set: dict[str, MassProperties] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """Plain data for JSON (``by_set`` entries without their own breakdown)."""
+        """Plain data for JSON (``by_set`` entries without their own breakdown).
+
+        The centroid of a massless structure or set is ``None`` (JSON ``null``).
+        """
+        centroid = self.centroid_m
         out = {
             "mass_kg": self.mass_kg,
-            "centroid_m": self.centroid_m.tolist(),
+            "centroid_m": centroid.tolist() if np.all(np.isfinite(centroid)) else None,
             "inertia_kgm2": self.inertia_kgm2.tolist(),
             "principal_moments_kgm2": self.principal_moments_kgm2.tolist(),
             "principal_axes": self.principal_axes.tolist(),

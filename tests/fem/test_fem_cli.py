@@ -126,3 +126,25 @@ def test_console_entry_point_reports_model_errors(tmp_path):
                          capture_output=True, text=True, check=False)
     assert run.returncode == 2
     assert "nothing.msh: mesh file not found" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_massless_model(tmp_path, capsys):
+    pts, quads = plate_grid(1.0, 1.0, 1, 1)
+    write_inp(tmp_path / "m.inp", pts, [("quad", quads)], {"plate": [np.array([0])]})
+    path = str(write_toml(tmp_path / "m.toml", """
+[mesh]
+file = "m.inp"
+[materials.ghost]
+youngs_modulus = 1e9
+poisson_ratio = 0.3
+density = 0.0
+[[shells]]
+set = "plate"
+material = "ghost"
+thickness = 0.01
+"""))
+    out = _json(capsys, ["fem", "mass", path, "--json"])
+    assert out["mass_kg"] == 0.0 and out["centroid_m"] is None    # no centroid to report
+    assert out["by_set"]["plate"]["centroid_m"] is None
+    assert main(["fem", "modes", path]) == 2
+    assert "m.toml: the model has no mass" in capsys.readouterr().err
