@@ -149,11 +149,18 @@ RESERVED_NAMES = ("centroid", "model", "frequencies_hz", "dof_names", "weighting
 
 
 def check_point_names(model: LumpedModel) -> None:
-    """Reject point names that clash with the centroid or the report's keys."""
-    for point in model.points:
+    """Reject point names that clash with the centroid or the report's keys.
+
+    Raises
+    ------
+    ModelError
+        Naming the file and ``points[i].name``.
+    """
+    for i, point in enumerate(model.points):
         if point.name in RESERVED_NAMES:
-            raise ModelError(f"{model.source or 'model'}: point name {point.name!r} is "
-                             f"reserved (reserved: {', '.join(RESERVED_NAMES)})")
+            raise ModelError(f"{model.source or 'model'}: points[{i}].name: point name "
+                             f"{point.name!r} is reserved (reserved: "
+                             f"{', '.join(RESERVED_NAMES)})")
 
 
 def summarise(

@@ -236,7 +236,7 @@ def test_unreadable_csv_is_model_error(tmp_path: Path, content: bytes, match: st
 def test_point_named_centroid_is_rejected() -> None:
     data = br400_data(flat_excitation())
     data["points"] = [{"name": "centroid", "position": [0.0, 0.0, 0.0]}]
-    with pytest.raises(ModelError, match="'centroid' is reserved"):
+    with pytest.raises(ModelError, match=r"points\[0\]\.name: point name 'centroid' is reserved"):
         random_response(build(data))
 
 
