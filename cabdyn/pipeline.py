@@ -215,9 +215,8 @@ def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
     The solver's zero-mode count uses a tolerance raised with the rounding floor
-    of ``diag K / diag M``; for a cab made very stiff (``stiffness_scale`` 1e5)
-    that floor can exceed the mount frequencies, so modes are accepted unless a
-    mesh part floats or a frequency is below the model's own
+    of ``diag K / diag M``, which grows with a stiffened cab; modes are
+    accepted unless a mesh part floats or a frequency is below the model's own
     ``[modes] zero_tolerance_hz``.
     """
     fe = modal_analysis(model, count, system=system, strict=False)
