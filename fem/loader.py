@@ -183,7 +183,7 @@ def _check_shells(t: Table, mesh: Mesh, conn: np.ndarray, ids: np.ndarray) -> No
     from fem.elements.shell import check_shell_geometry
 
     try:
-        check_shell_geometry(mesh.points[conn], ids)
+        check_shell_geometry(mesh.points[conn], ids, nodes=conn)
     except ModelError as exc:
         raise t.error("set", f"{exc}") from None
 
@@ -203,8 +203,10 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
     short = np.flatnonzero(length <= MIN_BEAM_LENGTH * scale)
     if len(short):
         e = short[0]
-        raise t.error("set", f"beam cell {ids[e]} of set {name!r} has zero length "
-                             f"(nodes {lines[e, 0]} and {lines[e, 1]})")
+        raise t.error("set", f"beam cell {ids[e]} of set {name!r} has zero length (nodes "
+                             f"{lines[e, 0]} and {lines[e, 1]}, both at "
+                             f"{np.round(xyz[e, 0], 6).tolist()}); expected a length above "
+                             f"{MIN_BEAM_LENGTH:g} x the mesh size")
     norm = np.linalg.norm(orientation)
     if norm == 0.0:
         raise t.error("orientation", "expected a non-zero vector")
@@ -212,9 +214,10 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
     par = np.flatnonzero(sin <= PARALLEL_SIN)
     if len(par):
         e = par[0]
+        direction = np.round(axis[e] / length[e], 6).tolist()
         raise t.error("orientation", f"orientation is parallel to beam cell {ids[e]} of set "
-                                     f"{name!r} (nodes {lines[e, 0]}-{lines[e, 1]}); expected a "
-                                     "vector not along any beam axis")
+                                     f"{name!r} (nodes {lines[e, 0]}-{lines[e, 1]}, axis "
+                                     f"{direction}); expected a vector not along any beam axis")
     return BeamProperty(name, material, section, orientation / norm, lines, ids)
 
 

@@ -49,18 +49,33 @@ def warp_ratio(xyz: np.ndarray) -> np.ndarray:
     return np.abs(h).max(axis=1) / np.sqrt(np.maximum(0.5 * norm, 1e-300))
 
 
-def _fail(bad: np.ndarray, ids: np.ndarray, what: str, values: np.ndarray | None = None) -> None:
+class _Invalid(Exception):
+    """The first element failing a check (``index`` into the batch) and the reason."""
+
+    def __init__(self, index: int, reason: str) -> None:
+        super().__init__(reason)
+        self.index = index
+        self.reason = reason
+
+
+def _fail(bad: np.ndarray, what: str, expected: str, values: np.ndarray | None = None) -> None:
+    """Raise :class:`_Invalid` for the first element flagged in ``bad``: what was found
+    (with its value) and what was expected."""
     where = np.flatnonzero(bad)
     if where.size == 0:
         return
-    first = where[0]
+    first = int(where[0])
     detail = f" ({values[first]:.3g})" if values is not None else ""
     more = f"; {where.size - 1} more element(s) alike" if where.size > 1 else ""
-    raise ModelError(f"shell element {ids[first]}: {what}{detail}{more}")
+    raise _Invalid(first, f"{what}{detail}; expected {expected}{more}")
 
 
 def check_shell_geometry(
-    xyz: np.ndarray, element_ids: np.ndarray, *, max_warp: float = MAX_WARP
+    xyz: np.ndarray,
+    element_ids: np.ndarray,
+    *,
+    max_warp: float = MAX_WARP,
+    nodes: np.ndarray | None = None,
 ) -> None:
     """Reject degenerate and too warped shell elements.
 
@@ -72,12 +87,15 @@ def check_shell_geometry(
         Element ids used in the messages.
     max_warp : float
         Largest accepted warp ratio ``max|h| / sqrt(A)`` of a quadrilateral.
+    nodes : (n, 3 | 4) int, optional
+        Node numbers of each element, quoted in the messages.
 
     Raises
     ------
     ModelError
-        Naming the first offending element: non-finite coordinates, repeated
-        nodes, zero area or collinear nodes, a non-convex or self-intersecting
+        Naming the first offending element (and its nodes when given), what was
+        found and what is expected: non-finite coordinates, repeated nodes, zero
+        area or collinear nodes, a non-convex or self-intersecting
         quadrilateral, or a warp above ``max_warp``.
     """
     xyz = np.asarray(xyz, dtype=float)
@@ -86,22 +104,35 @@ def check_shell_geometry(
         raise ModelError(f"shell coordinates must be (n, 3 or 4, 3), found shape {xyz.shape}")
     if ids.shape != (xyz.shape[0],):
         raise ModelError(f"element_ids must be ({xyz.shape[0]},), found shape {ids.shape}")
-    _fail(~np.isfinite(xyz).all(axis=(1, 2)), ids, "non-finite node coordinates")
+    try:
+        _check_all(xyz, max_warp)
+    except _Invalid as bad:
+        label = f"{ids[bad.index]}"
+        if nodes is not None:
+            label += f" (nodes {', '.join(map(str, np.asarray(nodes)[bad.index].tolist()))})"
+        raise ModelError(f"shell element {label}: {bad.reason}") from None
+
+
+def _check_all(xyz: np.ndarray, max_warp: float) -> None:
+    _fail(~np.isfinite(xyz).all(axis=(1, 2)), "non-finite node coordinates", "finite numbers")
     k = xyz.shape[1]
     pair = xyz[:, :, None, :] - xyz[:, None, :, :]
     dist = np.where(np.eye(k, dtype=bool), np.inf, np.linalg.norm(pair, axis=-1))
     size = np.linalg.norm(xyz - np.roll(xyz, -1, axis=1), axis=-1).max(axis=1)
-    _fail(dist.min(axis=(1, 2)) <= _REL_TOL * size, ids, "repeated nodes (coincident corners)")
+    _fail(dist.min(axis=(1, 2)) <= _REL_TOL * size, "repeated nodes (coincident corners)",
+          f"{k} distinct corners")
     area = shell_area(xyz)
     what = "zero area (collinear nodes" + (" or a bow-tie)" if k == 4 else ")")
-    _fail(area <= _REL_TOL * size**2, ids, what, area)
+    _fail(area <= _REL_TOL * size**2, what,
+          f"an area above {_REL_TOL:g} x the longest edge squared [m^2]", area)
     if k == 4:
-        _check_convex(xyz, ids, size)
+        _check_convex(xyz, size)
         warp = warp_ratio(xyz)
-        _fail(warp > max_warp, ids, f"warped quadrilateral, warp ratio above {max_warp}", warp)
+        _fail(warp > max_warp, "warped quadrilateral, warp ratio max|h| / sqrt(A)",
+              f"at most {max_warp}", warp)
 
 
-def _check_convex(xyz: np.ndarray, ids: np.ndarray, size: np.ndarray) -> None:
+def _check_convex(xyz: np.ndarray, size: np.ndarray) -> None:
     d1 = xyz[:, 2] - xyz[:, 0]
     d2 = xyz[:, 3] - xyz[:, 1]
     normal = np.cross(d1, d2)
@@ -110,6 +141,7 @@ def _check_convex(xyz: np.ndarray, ids: np.ndarray, size: np.ndarray) -> None:
     corner = np.einsum("cai,ci->ca", np.cross(before, after), normal)
     corner /= np.linalg.norm(normal, axis=-1)[:, None]
     worst = corner.min(axis=1)
-    _fail(worst <= _REL_TOL * size**2, ids,
-          "non-convex, self-intersecting or degenerate quadrilateral (corner cross product)",
+    _fail(worst <= _REL_TOL * size**2,
+          "non-convex, self-intersecting or degenerate quadrilateral, smallest corner cross "
+          "product [m^2]", "> 0 at every corner (a convex quadrilateral, nodes in cyclic order)",
           worst)

@@ -76,3 +76,11 @@ def test_rectangle_mesh_rejects_bad_arguments():
         rectangle_mesh(1.0, 1.0, 2, 2, "hex")
     with pytest.raises(ModelError, match="distortion"):
         rectangle_mesh(1.0, 1.0, 2, 2, distortion=1.5)
+
+
+def test_message_gives_nodes_found_and_expected():
+    warped = SQUARE.copy()
+    warped[:, 2] = 0.15 * np.array([1, -1, 1, -1])
+    with pytest.raises(ModelError, match=r"element 7 \(nodes 3, 4, 8, 9\): warped .* \(0\.15\); "
+                                         r"expected at most 0\.1$"):
+        check_shell_geometry(warped[None], np.array([7]), nodes=np.array([[3, 4, 8, 9]]))
