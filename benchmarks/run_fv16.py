@@ -33,7 +33,16 @@ from fv16_common import NAFEMS_HZ  # noqa: E402
 # Barton's semi-analytical FV16 frequencies [Hz] (lambda^2 = 3.492, 8.525, 21.43, 27.33,
 # 31.11, 54.44 with f = lambda^2 / (2 pi a^2) sqrt(D / (rho t))), quoted with NAFEMS R0015.
 BARTON_HZ = np.array([0.4205, 1.0265, 2.5803, 3.2907, 3.7458, 6.5549])
-CODES = ("cabdyn", "pyfe3d", "calculix")
+CODES = ("cabdyn", "cabdyn-tuned", "pyfe3d", "calculix")
+DEFAULT_CODES = ("cabdyn", "pyfe3d", "calculix")
+PEERS = ("pyfe3d", "calculix")
+# code -> (script, extra arguments)
+SCRIPTS = {
+    "cabdyn": ("fv16_cabdyn.py", []),
+    "cabdyn-tuned": ("fv16_cabdyn.py", ["--tuned"]),
+    "pyfe3d": ("fv16_pyfe3d.py", []),
+    "calculix": ("fv16_calculix.py", []),
+}
 SIZES = (64, 128, 256)
 
 
@@ -64,16 +73,9 @@ def run_one(code: str, n: int, modes: int, threads: int, timeout: float) -> dict
         "CCX_NPROC_RESULTS",
     ):
         env[var] = str(threads)
-    cmd = [
-        "/usr/bin/time",
-        "-v",
-        sys.executable,
-        str(HERE / f"fv16_{code}.py"),
-        "--n",
-        str(n),
-        "--modes",
-        str(modes),
-    ]
+    script, extra = SCRIPTS[code]
+    cmd = ["/usr/bin/time", "-v", sys.executable, str(HERE / script)]
+    cmd += ["--n", str(n), "--modes", str(modes), *extra]
     t0 = time.perf_counter()
     proc = subprocess.run(
         cmd, capture_output=True, text=True, env=env, timeout=timeout, check=False
@@ -82,6 +84,7 @@ def run_one(code: str, n: int, modes: int, threads: int, timeout: float) -> dict
     if proc.returncode != 0:
         raise RuntimeError(f"{code} n={n} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}")
     record = json.loads(proc.stdout.strip().splitlines()[-1])
+    record["code"] = code
     record["wall_s"] = _clock(_time_v(proc.stderr, "Elapsed (wall clock) time (h:mm:ss or m:ss)"))
     record["wall_s_runner"] = wall
     record["peak_rss_mb"] = int(_time_v(proc.stderr, "Maximum resident set size (kbytes)")) / 1024
@@ -172,22 +175,24 @@ def target_lines(records: list[dict]) -> list[str]:
     out = []
     for n in sorted({r["n"] for r in records}):
         at = {r["code"]: r for r in records if r["n"] == n}
-        peers = [r for c, r in at.items() if c != "cabdyn"]
-        if "cabdyn" not in at or not peers:
+        peers = [r for c, r in at.items() if c in PEERS]
+        if not peers:
             continue
         best = min(peers, key=lambda r: r["wall_s"])
-        ratio = at["cabdyn"]["wall_s"] / best["wall_s"]
-        out.append(
-            f"- {n}x{n}: cabdyn total {at['cabdyn']['wall_s']:.2f} s = {ratio:.3f} x the "
-            f"fastest peer ({best['code']}, {best['wall_s']:.2f} s)."
-        )
+        for code in ("cabdyn", "cabdyn-tuned"):
+            if code in at:
+                ratio = at[code]["wall_s"] / best["wall_s"]
+                out.append(
+                    f"- {n}x{n}: {code} total {at[code]['wall_s']:.2f} s = {ratio:.3f} x the "
+                    f"fastest peer ({best['code']}, {best['wall_s']:.2f} s)."
+                )
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--codes", nargs="+", choices=CODES, default=list(CODES))
+    parser.add_argument("--codes", nargs="+", choices=CODES, default=list(DEFAULT_CODES))
     parser.add_argument("--modes", type=int, default=10)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--timeout", type=float, default=3600.0)
