@@ -18,15 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from fem.rigid import skew
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrices, ``skew(a) @ b == a x b``: ``(..., 3) -> (..., 3, 3)``."""
-    v = np.asarray(v, dtype=float)
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+__all__ = ["grounded_spring_matrices", "offset_transform", "skew", "spring_matrices"]
 
 
 def offset_transform(offsets: np.ndarray) -> np.ndarray:
