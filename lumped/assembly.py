@@ -98,7 +98,18 @@ class MountArrays:
 
 
 def mount_arrays(model: LumpedModel) -> MountArrays:
-    """Stack the mount data of ``model`` for batched assembly."""
+    """Stack the mount data of ``model`` for batched assembly.
+
+    Parameters
+    ----------
+    model : LumpedModel
+        With n mounts.
+
+    Returns
+    -------
+    MountArrays
+        (n, ...) arrays.
+    """
     mounts = model.mounts
     if not mounts:
         empty = np.zeros((0, 3))

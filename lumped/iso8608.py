@@ -38,7 +38,19 @@ def class_coefficient(terrain_class: str) -> float:
 
 
 def spatial_psd(n: np.ndarray, gd0: float, waviness: float = 2.0) -> np.ndarray:
-    """Spatial displacement PSD G_d(n) [m^3] at spatial frequencies ``n`` [cycle/m] (> 0)."""
+    """Spatial displacement PSD ``G_d(n) = G_d(n0) (n / n0)^-w``.
+
+    Parameters
+    ----------
+    n : (n_f,) float [cycle/m], > 0
+    gd0 : float [m^3]
+    waviness : float
+        Exponent ``w``.
+
+    Returns
+    -------
+    (n_f,) float [m^3]
+    """
     n = np.asarray(n, dtype=float)
     return gd0 * (n / N0) ** (-waviness)
 
@@ -66,7 +78,18 @@ def displacement_psd(
 def acceleration_psd(
     frequencies: np.ndarray, gd0: float, speed: float, waviness: float = 2.0
 ) -> np.ndarray:
-    """Temporal acceleration PSD (2 pi f)^4 G_z(f) [(m/s^2)^2/Hz]; arguments as
-    :func:`displacement_psd`."""
+    """Temporal acceleration PSD ``(2 pi f)^4 G_z(f)``.
+
+    Parameters
+    ----------
+    frequencies : (n_f,) float [Hz], > 0
+    gd0 : float [m^3]
+    speed : float [m/s], > 0
+    waviness : float
+
+    Returns
+    -------
+    (n_f,) float [(m/s^2)^2/Hz]
+    """
     f = np.asarray(frequencies, dtype=float)
     return (2.0 * np.pi * f) ** 4 * displacement_psd(f, gd0, speed, waviness)

@@ -157,7 +157,19 @@ def energy_distribution(shapes: np.ndarray, M: np.ndarray) -> np.ndarray:
 
 
 def dominant_labels(energy_pct: np.ndarray, axes: AxisLabels) -> tuple[str, ...]:
-    """Mode labels from an energy distribution (see :class:`Modes`)."""
+    """Mode labels from an energy distribution (see :class:`Modes`).
+
+    Parameters
+    ----------
+    energy_pct : (n_modes, 6) float [%]
+    axes : AxisLabels
+
+    Returns
+    -------
+    tuple of n_modes str
+        The motion with the largest share, plus " + " and the second one when its
+        share is at least :data:`SECOND_SHARE_PCT`.
+    """
     names = axes.motion_names
     labels = []
     for row in energy_pct:

@@ -62,8 +62,22 @@ def plot_location_psd(
 
 
 def labelled_peaks(g: np.ndarray, count: int = 3, decades: float = 1.0) -> np.ndarray:
-    """Indices of the (at most ``count``) highest peaks of ``g`` that stand at least
-    ``decades`` above their surroundings on a log scale, the main peak always first."""
+    """Indices of the highest peaks of a PSD curve, the main peak first.
+
+    Parameters
+    ----------
+    g : (n_f,) float
+        PSD values (zeros allowed).
+    count : int
+        At most this many indices.
+    decades : float
+        Minimum prominence on a log10 scale for a peak other than the maximum.
+
+    Returns
+    -------
+    (<= count,) int
+        ``argmax(g)`` first, then the other prominent peaks, highest first.
+    """
     from scipy.signal import find_peaks
 
     logg = np.log10(np.where(g > 0.0, g, np.nan))

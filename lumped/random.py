@@ -51,7 +51,18 @@ def output_psd(H: np.ndarray, S_in: np.ndarray) -> np.ndarray:
 
 
 def output_spectral_matrix(H: np.ndarray, S_in: np.ndarray) -> np.ndarray:
-    """The full ``S_out = H S_in H^H``: (..., n_f, n, n) complex."""
+    """The full response cross-spectral matrix ``S_out = H S_in H^H``.
+
+    Parameters
+    ----------
+    H : (..., n_f, n, m) complex
+    S_in : (..., n_f, m, m) complex
+
+    Returns
+    -------
+    (..., n_f, n, n) complex
+        Units of ``S_in`` times those of ``H`` squared.
+    """
     return np.einsum("...fim,...fmk,...fjk->...fij", H, S_in, H.conj())
 
 
@@ -166,7 +177,21 @@ def check_point_names(model: LumpedModel) -> None:
 def summarise(
     name: str, frequencies: np.ndarray, psd: np.ndarray, weightings: tuple[str, ...]
 ) -> LocationResponse:
-    """Statistics and ISO 2631-1 values of one location's (n_f, 6) PSDs."""
+    """Statistics and ISO 2631-1 values of one location's PSDs.
+
+    Parameters
+    ----------
+    name : str
+    frequencies : (n_f,) float [Hz]
+    psd : (n_f, 6) float [(m/s^2)^2/Hz, (rad/s^2)^2/Hz]
+        Acceleration auto-spectra of ``[x, y, z, rx, ry, rz]``.
+    weightings : tuple of 6 str
+        ISO 2631-1 weighting per DOF (:func:`axis_weightings`).
+
+    Returns
+    -------
+    LocationResponse
+    """
     rms, peak, msp = spectral_statistics(frequencies, psd)
     weighted = np.array([iso2631.weighted_rms(frequencies, psd[:, k], w)
                          for k, w in enumerate(weightings)])

@@ -57,8 +57,22 @@ class Setting:
 
 
 def parse_setting(text: str) -> Setting:
-    """Parse ``"KEY=V1,V2,..."`` (the key is checked against a model by
-    :func:`apply_variant`)."""
+    """Parse one ``--set`` value.
+
+    Parameters
+    ----------
+    text : str
+        ``"KEY=V1,V2,..."``; the key is checked against a model by :func:`apply_variant`.
+
+    Returns
+    -------
+    Setting
+
+    Raises
+    ------
+    ModelError
+        No ``=``, an empty key or value list, or a value that is not a finite number.
+    """
     key, sep, rest = text.partition("=")
     key = key.strip()
     if not sep or not key or not rest.strip():
@@ -76,7 +90,22 @@ def parse_setting(text: str) -> Setting:
 
 
 def variant_assignments(settings: Sequence[Setting]) -> list[dict[str, float]]:
-    """The baseline (empty) followed by the Cartesian product of ``settings``."""
+    """The baseline (empty) followed by the Cartesian product of ``settings``.
+
+    Parameters
+    ----------
+    settings : sequence of Setting
+
+    Returns
+    -------
+    list of dict of str -> float
+        ``1 + prod(len(s.values))`` assignments, the first one empty.
+
+    Raises
+    ------
+    ModelError
+        A key given twice.
+    """
     keys = [s.key for s in settings]
     if len(set(keys)) != len(keys):
         raise ModelError(f"--set: a key is given twice in {', '.join(keys)}")
@@ -85,7 +114,24 @@ def variant_assignments(settings: Sequence[Setting]) -> list[dict[str, float]]:
 
 
 def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedModel:
-    """The model with one variant's settings applied (scales, then layout)."""
+    """The model with one variant's settings applied (scales, then layout).
+
+    Parameters
+    ----------
+    model : LumpedModel
+    assignment : dict of str -> float
+        Key -> value, the keys of the module docstring.
+
+    Returns
+    -------
+    LumpedModel
+        A new model (``model`` is not changed).
+
+    Raises
+    ------
+    ModelError
+        Unknown key, value out of range, or a layout change the model does not allow.
+    """
     for key, value in assignment.items():
         if key.startswith("mounts."):
             model = _scale(model, key, value)
@@ -187,9 +233,23 @@ def _points(model: LumpedModel, value: float, spacing_given: bool,
 
 
 def split_mount(model: LumpedModel, name: str, coherent: bool = True) -> LumpedModel:
-    """Replace mount ``name`` by two halves ``name-1``, ``name-2`` at its position
-    (half stiffness and damping each); its base inputs are copied to both halves,
-    as coherent pairs or (``coherent=False``) as uncorrelated inputs."""
+    """Replace mount ``name`` by two halves ``name-1``, ``name-2`` at its position.
+
+    Each half has half the stiffness and damping; the base inputs of the mount are
+    copied to both halves, as coherent pairs or (``coherent=False``) as uncorrelated
+    inputs.
+
+    Parameters
+    ----------
+    model : LumpedModel
+    name : str
+        An existing mount (``KeyError`` otherwise).
+    coherent : bool
+
+    Returns
+    -------
+    LumpedModel
+    """
     old = model.mount(name)
     half = {f: 0.5 * getattr(old, f) for f in ("stiffness", "damping", "rotational_stiffness",
                                                "rotational_damping")}
