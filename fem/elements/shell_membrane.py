@@ -71,6 +71,15 @@ def plane_stress(E: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return d
 
 
+def plate_bending(E: np.ndarray, nu: np.ndarray, thickness: np.ndarray) -> np.ndarray:
+    """Bending rigidities ``(n, 3, 3)`` [N m]: ``t^3 / 12`` times :func:`plane_stress`.
+
+    Voigt ``(kappa_xx, kappa_yy, 2 kappa_xy)``; ``D = E t^3 / (12 (1 - nu^2))`` on the
+    diagonal.
+    """
+    return plane_stress(E, nu) * (thickness**3 / 12.0)[:, None, None]
+
+
 def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.ndarray:
     """``sum_q wdet_q B_q^T D B_q`` as one batched matrix product.
 

@@ -26,6 +26,7 @@ from fem.elements.shell_membrane import (
     drilling_penalty,
     edge_coefficients,
     membrane_strain_stiffness,
+    plate_bending,
     weighted_gram,
 )
 
@@ -163,11 +164,7 @@ def mitc4_plate(
     e_eta = 0.5 * ((1 - xi)[None, :, None] * _tying_rows(local, (-1.0, 0.0), 1)[:, None]
                    + (1 + xi)[None, :, None] * _tying_rows(local, (1.0, 0.0), 1)[:, None])
     shear = np.matmul(inv, np.stack([e_xi, e_eta], axis=2))
-    db = E * thickness**3 / (12.0 * (1.0 - nu**2))
-    dmat = np.zeros((n, 3, 3))
-    dmat[:, 0, 0] = dmat[:, 1, 1] = db
-    dmat[:, 0, 1] = dmat[:, 1, 0] = db * nu
-    dmat[:, 2, 2] = db * (1.0 - nu) / 2.0
+    dmat = plate_bending(E, nu, thickness)
     wdet = det * w
     kb = weighted_gram(bend, dmat, wdet)
     kgt = SHEAR_FACTOR * E / (2.0 * (1.0 + nu)) * thickness

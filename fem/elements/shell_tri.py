@@ -28,6 +28,7 @@ from fem.elements.shell_membrane import (
     drilling_penalty,
     edge_coefficients,
     membrane_strain_stiffness,
+    plate_bending,
     weighted_gram,
 )
 
@@ -113,11 +114,7 @@ def dkt_plate(
     grad_beta = np.einsum("cpar,cawd->cprwd", g6, beta)
     b = np.stack([grad_beta[:, :, 0, 0], grad_beta[:, :, 1, 1],
                   grad_beta[:, :, 1, 0] + grad_beta[:, :, 0, 1]], axis=2)
-    db = E * thickness**3 / (12.0 * (1.0 - nu**2))
-    dmat = np.zeros((local.shape[0], 3, 3))
-    dmat[:, 0, 0] = dmat[:, 1, 1] = db
-    dmat[:, 0, 1] = dmat[:, 1, 0] = db * nu
-    dmat[:, 2, 2] = db * (1.0 - nu) / 2.0
+    dmat = plate_bending(E, nu, thickness)
     wdet = area[:, None] * w[None, :]
     return weighted_gram(b, dmat, wdet)
 
