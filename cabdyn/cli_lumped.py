@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lumped.model import LumpedModel
 
 #: Modules adding subcommands to ``cabdyn lumped``; each defines ``register(subparsers)``.
 SUBCOMMAND_MODULES: tuple[str, ...] = ("cabdyn.cli_lumped_response",)
@@ -47,14 +50,14 @@ def _register_modes(sub: Any) -> None:
     p.set_defaults(handler=run_modes)
 
 
-def load(path: str | None) -> Any:
+def load(path: str | None) -> LumpedModel:
     """The model in ``path``, or the built-in BR-400 model when ``None``."""
     from lumped.loader import builtin_model_path, load_model
 
     return load_model(builtin_model_path() if path is None else path)
 
 
-def modes_report(model: Any, thesis_order: bool = False) -> dict[str, Any]:
+def modes_report(model: LumpedModel, thesis_order: bool = False) -> dict[str, Any]:
     """The JSON-ready result of ``cabdyn lumped modes``.
 
     Shapes and energies are listed per mode (frequency order), components in

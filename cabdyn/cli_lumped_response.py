@@ -6,9 +6,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cabdyn.cli_lumped import load
+
+if TYPE_CHECKING:
+    from lumped.model import LumpedModel
+    from lumped.random import RandomResponse
 
 
 def register(subparsers: Any) -> None:
@@ -51,7 +55,7 @@ def register(subparsers: Any) -> None:
     s.set_defaults(handler=run_sweep)
 
 
-def response_report(model: Any, response: Any) -> dict[str, Any]:
+def response_report(model: LumpedModel, response: RandomResponse) -> dict[str, Any]:
     """The JSON-ready result of ``cabdyn lumped response``."""
     from lumped.model import DOFS
 
@@ -72,7 +76,7 @@ def response_report(model: Any, response: Any) -> dict[str, Any]:
     return out
 
 
-def response_text(model: Any, response: Any) -> str:
+def response_text(model: LumpedModel, response: RandomResponse) -> str:
     """The tables of ``cabdyn lumped response``."""
     import numpy as np
 
