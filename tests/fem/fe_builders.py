@@ -7,14 +7,17 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from fem.structured import rectangle_mesh
+
 
 def plate_grid(a: float, b: float, nx: int, ny: int, z: float = 0.0):
-    """Nodes (n, 3) and CCW quads (nx ny, 4) of ``[0, a] x [0, b]`` at height ``z``."""
-    x, y = np.meshgrid(np.linspace(0, a, nx + 1), np.linspace(0, b, ny + 1))
-    pts = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny))
-    n0 = (i + (nx + 1) * j).ravel()
-    quads = np.column_stack([n0, n0 + 1, n0 + nx + 2, n0 + nx + 1])
+    """Nodes (n, 3) and CCW quads (nx ny, 4) of ``[0, a] x [0, b]`` at height ``z``.
+
+    :func:`fem.structured.rectangle_mesh` lifted to ``z``: node ``i + (nx + 1) j``
+    at grid point ``(i, j)``.
+    """
+    pts, quads = rectangle_mesh(a, b, nx, ny, "quad")
+    pts[:, 2] = z
     return pts, quads
 
 

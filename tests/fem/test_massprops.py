@@ -157,7 +157,7 @@ def test_closed_box_mass_properties_exact(tmp_path):
 
 
 def test_breakdown_by_set_matches_element_sums(tmp_path):
-    path, _ = _write_box_model(tmp_path)
+    path, floor = _write_box_model(tmp_path)
     model = load_fe_model(path)
     system = build_system(model)
     props = mass_properties(system.M, system.coords, system.mass_parts)
@@ -171,9 +171,12 @@ def test_breakdown_by_set_matches_element_sums(tmp_path):
         assert props.by_set[name].mass_kg == pytest.approx(value, rel=1e-13)
         assert analytic[name] == pytest.approx(value, rel=1e-13)
     assert sum(p.mass_kg for p in props.by_set.values()) == pytest.approx(props.mass_kg, rel=1e-14)
-    # the seat mass sits at the centre of its four nodes
+    # the driver sits at its position, the seat mass at the centre of its four nodes
+    # (rounding of coordinates ~1 m: 1e-14 m)
     np.testing.assert_allclose(props.by_set["driver"].centroid_m,
                                Q @ [A / 2, 0, C / 2] + SHIFT, atol=1e-14)
+    np.testing.assert_allclose(props.by_set["seat"].centroid_m,
+                               Q @ floor.mean(axis=0) + SHIFT, atol=1e-14)
 
 
 def test_principal_axes_are_right_handed():
