@@ -319,8 +319,13 @@ def test_fv16_convergence(kind, distortion):
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_fv12_convergence(kind):
-    f = [_modes(*_square(kind, n)[:2], 0.05, _free_plate(_square(kind, n)[0]), 9)[3:]
-         for n in SERIES[1:]]
+    f = np.array([_modes(*_square(kind, n)[:2], 0.05, _free_plate(_square(kind, n)[0]), 9)[3:]
+                  for n in SERIES[1:]])
+    # Successive differences (Richardson), O(h^2), of the non-repeated modes 5, 6 and 9:
+    # measured 1.92-1.98 (quad and tri).  Mode 4 is pre-asymptotic on the quads (1.52).
+    h = 10.0 / SERIES[1:-1]
+    for mode in (1, 2, 5):
+        assert 1.6 < _rate(h, f[:-1, mode] - f[1:, mode]) < 2.4
     np.testing.assert_allclose(f[-1], FV12, rtol=0.012)  # 64 x 64: measured -1.05 to +0.05 %
 
 
