@@ -138,10 +138,6 @@ class CabParameters:
         """Longitudinal position of the rear bracket's outer edge [m]."""
         return self.rear_bracket.z[0]
 
-    def rear_mount_positions(self) -> np.ndarray:
-        """Rear mount nodes on the bracket's outer edge: ``(k, 3)`` [m]."""
-        return np.array([(x, self.rear_mount_y, self.rear_mount_z) for x in self.rear_mount_x])
-
     def seat_nodes(self, name: str) -> np.ndarray:
         """The four floor nodes carrying seat ``name``: ``(4, 3)`` [m]."""
         xc, zc = self.seats[name]
