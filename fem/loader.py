@@ -24,7 +24,7 @@ uses its set to select nodes (supports, rigid links, point and surface masses).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,9 +39,12 @@ from fem.attachments import (
     parse_surface_masses,
 )
 from fem.mesh import Mesh, read_mesh
-from fem.model import BeamProperty, FEModel, Material, ModeSettings, ShellProperty
+from fem.model import BeamProperty, FEModel, Material, ModeSettings, PointMass, ShellProperty
 from fem.placement import Locator, default_tolerance, missing_set_message
 from lumped.loader import parse_axes, parse_points
+
+if TYPE_CHECKING:
+    from fem.sections import Section
 
 #: Shortest admissible beam as a fraction of the bounding-box diagonal.
 MIN_BEAM_LENGTH = 1e-9
@@ -232,7 +235,7 @@ _SHAPES: dict[str, tuple[str, tuple[str, ...]]] = {
 _TAKES_NU = ("rectangle", "round_tube", "circle")
 
 
-def parse_section(t: Table, nu: float = 0.3) -> Any:
+def parse_section(t: Table, nu: float = 0.3) -> Section:
     """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``.
 
     ``nu`` (the material's Poisson ratio) enters the shear coefficients of the
@@ -268,7 +271,9 @@ def _parse_modes(t: Table | None) -> ModeSettings:
     return ModeSettings(count, tol)
 
 
-def _check_mass_names(source: str, shells, beams, masses) -> None:
+def _check_mass_names(source: str, shells: tuple[ShellProperty, ...],
+                      beams: tuple[BeamProperty, ...],
+                      masses: tuple[PointMass, ...]) -> None:
     """Point and surface mass names label the mass breakdown: unique, and no set's name."""
     taken = {p.set: "a shell or beam set" for p in (*shells, *beams)}
     for pm in masses:

@@ -22,11 +22,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 
 from fem.rigid import rigid_body_vectors
+
+if TYPE_CHECKING:
+    from fem.model import FEModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +136,7 @@ def principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return moments, axes
 
 
-def analytic_masses(model) -> dict[str, float]:
+def analytic_masses(model: FEModel) -> dict[str, float]:
     """Mass of each contributor from the element formulas, independently of ``M``.
 
     Shells ``rho t area``, beams ``rho A L``, point and surface masses their mass.

@@ -8,12 +8,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fem.mesh import Mesh
 from lumped.model import AxisLabels, Mount, Point
+
+if TYPE_CHECKING:
+    from fem.sections import Section
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,7 @@ class BeamProperty:
 
     set: str
     material: Material
-    section: Any
+    section: Section
     orientation: np.ndarray
     lines: np.ndarray
     line_ids: np.ndarray

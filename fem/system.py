@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,7 +134,10 @@ def _add_part(parts: dict[str, sp.csr_matrix], name: str, matrix: sp.csr_matrix)
     parts[name] = parts[name] + matrix if name in parts else matrix
 
 
-def _shell_matrices(prop: ShellProperty, coords: np.ndarray):
+def _shell_matrices(
+    prop: ShellProperty, coords: np.ndarray
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(conn, K_e, M_e)`` of the quadrilaterals, then of the triangles, of ``prop``."""
     from fem.elements import shell
 
     mat = prop.material
@@ -172,7 +176,10 @@ def _point_mass_matrix(pm: PointMass, coords: np.ndarray, ndof: int) -> sp.csr_m
     return Assembler(element_dofs(pm.nodes[:, None]), ndof).matrix(m_e)
 
 
-def _mount_matrices(model: FEModel, ndof: int):
+def _mount_matrices(
+    model: FEModel, ndof: int
+) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """Stiffness, viscous and hysteretic damping of the grounded mounts."""
     mounts = [a.mount for a in model.mounts]
     nodes = np.array([a.node for a in model.mounts])
     k6 = np.array([np.concatenate([m.stiffness, m.rotational_stiffness]) for m in mounts])
@@ -185,7 +192,8 @@ def _mount_matrices(model: FEModel, ndof: int):
     return asm.matrix(K_e), asm.matrix(C_e), asm.matrix(eta[:, None, None] * K_e)
 
 
-def _spring_matrices(model: FEModel, ndof: int):
+def _spring_matrices(model: FEModel, ndof: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Stiffness and damping of the node-to-node springs."""
     springs = model.springs
     K_e, C_e = spring_matrices(np.array([s.stiffness for s in springs]),
                                np.array([s.axes for s in springs]),

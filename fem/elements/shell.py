@@ -65,7 +65,7 @@ TRI_DRILLING = 1e-3
 CHUNK = 4096
 
 
-def _per_element(value, n: int) -> np.ndarray:
+def _per_element(value: float | np.ndarray, n: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (n,))
 
 
@@ -78,7 +78,8 @@ def _chunked(fn: Callable[..., np.ndarray], xyz: np.ndarray, *props: np.ndarray)
     return out
 
 
-def _quad_k(xyz, t, E, nu, drilling):
+def _quad_k(xyz: np.ndarray, t: np.ndarray, E: np.ndarray, nu: np.ndarray,
+            drilling: float) -> np.ndarray:
     rot, local, height = quad_frame(xyz)
     kl = scatter_local(quad_membrane(local, t, E, nu, drilling), mitc4_plate(local, t, E, nu), 4)
     if np.any(height):
@@ -86,7 +87,8 @@ def _quad_k(xyz, t, E, nu, drilling):
     return to_global(kl, rot)
 
 
-def _tri_k(xyz, t, E, nu, drilling):
+def _tri_k(xyz: np.ndarray, t: np.ndarray, E: np.ndarray, nu: np.ndarray,
+           drilling: float) -> np.ndarray:
     rot, local = tri_frame(xyz)
     kl = scatter_local(allman_membrane(local, t, E, nu, drilling), dkt_plate(local, t, E, nu), 3)
     return to_global(kl, rot)
@@ -115,7 +117,7 @@ def _lumped(shape_int: np.ndarray, dens: np.ndarray) -> np.ndarray:
     return out
 
 
-def _quad_m(xyz, t, rho, lumped):
+def _quad_m(xyz: np.ndarray, t: np.ndarray, rho: np.ndarray, lumped: bool) -> np.ndarray:
     rot, local, height = quad_frame(xyz)
     s = quad_shape_integrals(local)
     dens = _density_blocks(t, rho)
@@ -127,7 +129,7 @@ def _quad_m(xyz, t, rho, lumped):
     return to_global(warp_correction(m, height), rot) if np.any(height) else m
 
 
-def _tri_m(xyz, t, rho, lumped):
+def _tri_m(xyz: np.ndarray, t: np.ndarray, rho: np.ndarray, lumped: bool) -> np.ndarray:
     _, local = tri_frame(xyz)
     s = tri_shape_integrals(local)
     dens = _density_blocks(t, rho)

@@ -102,7 +102,10 @@ def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.n
     return np.matmul(left.transpose(0, 2, 1), db.reshape(n, q * s, m))
 
 
-def _edge_derivatives(edge_grad, au, av):
+def _edge_derivatives(
+    edge_grad: np.ndarray, au: np.ndarray, av: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``du/dx, du/dy, dv/dx, dv/dy`` of the edge modes per nodal rotation, ``(n, q, k)``."""
     gx, gy = edge_grad[..., 0], edge_grad[..., 1]
     ux, uy = np.matmul(gx, au), np.matmul(gy, au)
     vx, vy = np.matmul(gx, av), np.matmul(gy, av)
