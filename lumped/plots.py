@@ -51,7 +51,8 @@ def plot_location_psd(
             panel.set_yscale("log")
             panel.set_ylabel(f"PSD [{unit}]")
             panel.grid(True, which="both", alpha=0.3)
-            panel.legend(loc="lower right", fontsize=8)
+            if panel.get_lines():  # an all-zero panel has no curve to name
+                panel.legend(loc="lower right", fontsize=8)
         axes[1].set_xlabel("frequency [Hz]")
         axes[0].set_title(f"Acceleration PSD at {location.name}")
         fig.tight_layout()

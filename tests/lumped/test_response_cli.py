@@ -154,3 +154,17 @@ def test_plot_labels_the_main_and_prominent_peaks() -> None:
          + 0.5 / ((f - 26.5) ** 2 + 0.01) + 0.01 + 0.003 * np.exp(-((f - 8) ** 2)))
     assert list(f[labelled_peaks(g)]) == [15.0, 2.5, 26.5]
     assert list(f[labelled_peaks(g, count=1)]) == [15.0]
+
+
+def test_plots_of_an_all_zero_response_draw_without_warnings(tmp_path: Path, capsys) -> None:
+    # A zero input PSD gives zero responses: the figures are still written (empty log
+    # panels) and matplotlib must not be asked for a legend of no curves.
+    import warnings
+
+    path = tmp_path / "zero.toml"
+    path.write_text(SDOF + FLAT_INPUTS.replace("psd = 1.0", "psd = 0.0"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["lumped", "response", str(path), "--plot", str(tmp_path / "p")]) == 0
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["psd_centroid.png",
+                                                                   "psd_seat.png"]
