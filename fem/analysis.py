@@ -147,8 +147,7 @@ def modal_analysis(
     centroid = mass_properties(system.M, system.coords).centroid_m
     R = rigid_body_vectors(system.coords, centroid)
     k = min(count, len(res.frequencies_hz))
-    _, eff = participation(shapes[:, :k], system.M, R)
-    gamma = np.asarray(system.M @ shapes[:, :k]).T @ R
+    gamma, eff = participation(shapes[:, :k], system.M, R)  # mass-normalised: phi^T M r
     totals = np.einsum("ij,ij->j", R, np.asarray(system.M @ R))
     pct = 100.0 * eff / np.where(totals > 0, totals, 1.0)
     return FEModes(res.frequencies_hz[:k], res.eigenvalues[:k], shapes[:, :k],

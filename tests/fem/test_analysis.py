@@ -142,6 +142,12 @@ rotational_stiffness = {kr.tolist()}
     np.testing.assert_allclose(res.frequencies_hz, expected, rtol=1e-10)  # 6 x 6 dense solve
     # each mode is one direction: effective mass 100 % of that direction
     np.testing.assert_allclose(np.sort(res.effective_mass_pct.max(axis=1)), 100.0, rtol=1e-9)
+    # mass-normalised modes: participation phi^T M r, so |Gamma| = sqrt(m) or sqrt(J_ii) of
+    # its direction and Gamma^2 is the effective mass
+    np.testing.assert_allclose(np.sort(np.abs(res.participation).max(axis=1)),
+                               np.sort(np.sqrt(np.r_[[m] * 3, np.diag(J)])), rtol=1e-9)
+    np.testing.assert_allclose(res.participation**2, res.effective_mass,
+                               atol=1e-12 * res.effective_mass.max())
 
 
 def test_free_mechanism_inside_one_part_reported(tmp_path):
