@@ -95,11 +95,11 @@ def model_from_dict(
     points = parse_points(root.tables("points"))
     modes = _parse_modes(root.table("modes", required=False))
     root.done()
-    _check_claimed(mesh, claimed)
+    _check_claimed(mesh, claimed, source)
     _check_mass_names(source, shells, beams, masses + surface)
     model = FEModel(mesh, materials, shells, beams, masses + surface, mounts,
                     links + extra_links, supports, points, axes, modes, tolerance, path, springs)
-    _check_connected(model)
+    _check_connected(model, source)
     return model
 
 
@@ -283,7 +283,7 @@ def _check_mass_names(source: str, shells: tuple[ShellProperty, ...],
         taken[pm.name] = "another point or surface mass"
 
 
-def _check_claimed(mesh: Mesh, claimed: np.ndarray) -> None:
+def _check_claimed(mesh: Mesh, claimed: np.ndarray, source: str = "") -> None:
     free = np.flatnonzero(~claimed)
     if len(free) == 0:
         return
@@ -292,11 +292,14 @@ def _check_claimed(mesh: Mesh, claimed: np.ndarray) -> None:
     where = f" (in set(s) {', '.join(repr(s) for s in sets)})" if sets else " (in no set)"
     shown = ", ".join(f"{c} ({types[c]})" for c in free[:5])
     more = f" and {len(free) - 5} more" if len(free) > 5 else ""
-    raise ModelError(f"{mesh.source}: {len(free)} cell(s) claimed by no shell, beam or "
-                     f"support{where}: {shown}{more}")
+    head = f"{source}: " if source else ""
+    raise ModelError(f"{head}{mesh.source}: {len(free)} cell(s) claimed by no shell, beam or "
+                     f"support{where}: {shown}{more}; expected every cell in a [[shells]] or "
+                     "[[beams]] set, or in a set that [[supports]], [[rigid_links]], "
+                     "[[point_masses]], [[surface_masses]] or [[springs]] use")
 
 
-def _check_connected(model: FEModel) -> None:
+def _check_connected(model: FEModel, source: str = "") -> None:
     """Every node must belong to an element, a mount or a rigid link (or be fully fixed)."""
     used = np.zeros(model.n_nodes, dtype=bool)
     for s in model.shells:
@@ -317,5 +320,8 @@ def _check_connected(model: FEModel) -> None:
         pts = model.mesh.points
         shown = ", ".join(f"{n} at [{', '.join(f'{v:.4g}' for v in pts[n])}]" for n in loose[:5])
         more = f" and {len(loose) - 5} more" if len(loose) > 5 else ""
-        raise ModelError(f"{model.mesh.source}: {len(loose)} node(s) not connected to any "
-                         f"element, mount or rigid link: {shown}{more}")
+        head = f"{source}: " if source else ""
+        raise ModelError(f"{head}{model.mesh.source}: {len(loose)} node(s) not connected to "
+                         f"any element, mount or rigid link: {shown}{more}; expected every "
+                         "node on an element, mount, spring or rigid link, or all six of its "
+                         "DOFs supported")

@@ -184,3 +184,10 @@ def test_mesh_errors_name_the_model_file_and_key(tmp_path):
     with pytest.raises(ModelError, match=r"m\.toml: mesh\.file: .*gone\.msh: mesh file not found "
                                          r"\(looked for .*gone\.msh\)"):
         load_fe_model(path)
+
+
+def test_unclaimed_cells_name_the_model_file_and_the_remedy(tmp_path):
+    text = BASE.replace(BASE[BASE.index("[[beams]]"):BASE.index("[[point_masses]]")], "")
+    with pytest.raises(ModelError, match=r"m\.toml: .*m\.inp: 2 cell\(s\) claimed by no .*; "
+                                         r"expected every cell in a \[\[shells\]\] or"):
+        load_fe_model(_write(tmp_path, text))
