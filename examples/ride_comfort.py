@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from examples.br400_modes import LAYOUTS as ALL_LAYOUTS
 from lumped.excitation import Excitation, ExcitationInput, TerrainPSD, input_spectral_matrix
 from lumped.frf import frequency_response
 from lumped.loader import builtin_model_path, load_model
@@ -53,17 +54,12 @@ BAND = (0.5, 80.0)
 N_FREQ = 20_001
 SEAT = "driver-seat"
 
-#: The candidate layouts: the thesis's recommendations (Table 6.5) as sweep settings;
-#: the four-point layout has two rear mounts of 0.625 K2 each at lateral +-0.865 m.
+#: The candidate layouts: the thesis's recommendations (Table 6.5) as sweep settings,
+#: taken from :data:`examples.br400_modes.LAYOUTS`; the four-point layout has two rear
+#: mounts of 0.625 K2 each at lateral +-0.865 m.
 LAYOUTS: dict[str, dict[str, float]] = {
-    "existing": {},
-    "3-pt 1.25K2": {"mounts.rear.stiffness_scale": 1.25},
-    "3-pt h=0.765 1.25K2": {"mounts.rear.stiffness_scale": 1.25,
-                            "layout.front_half_spacing": 0.765},
-    "4-pt g=h=0.865 0.625K2": {"mounts.rear.stiffness_scale": 1.25,
-                               "mounts.rear.damping_scale": 2.0, "layout.points": 4.0,
-                               "layout.rear_half_spacing": 0.865,
-                               "layout.front_half_spacing": 0.865},
+    name: ALL_LAYOUTS[name]
+    for name in ("existing", "3-pt 1.25K2", "3-pt h=0.765 1.25K2", "4-pt g=h=0.865 0.625K2")
 }
 
 
