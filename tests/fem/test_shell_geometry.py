@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -13,10 +15,13 @@ SQUARE = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
 
 
 def test_valid_elements_pass():
-    coords, conn = rectangle_mesh(2.0, 1.0, 4, 3, "quad", distortion=0.6, seed=3)
-    check_shell_geometry(coords[conn], np.arange(len(conn)) + 100)
-    coords, conn = rectangle_mesh(2.0, 1.0, 4, 3, "tri", distortion=0.6, seed=3)
-    check_shell_geometry(coords[conn], np.arange(len(conn)))
+    # silently: no floating-point warning either (an inf mask once made 0 * inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        coords, conn = rectangle_mesh(2.0, 1.0, 4, 3, "quad", distortion=0.6, seed=3)
+        check_shell_geometry(coords[conn], np.arange(len(conn)) + 100)
+        coords, conn = rectangle_mesh(2.0, 1.0, 4, 3, "tri", distortion=0.6, seed=3)
+        check_shell_geometry(coords[conn], np.arange(len(conn)))
 
 
 @pytest.mark.parametrize(
