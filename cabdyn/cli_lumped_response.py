@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cabdyn.cli_lumped import load
+from cabdyn.errors import ModelError
 
 if TYPE_CHECKING:
     from lumped.model import LumpedModel
@@ -134,7 +135,6 @@ def _safe(name: str) -> str:
 
 def run_sweep(args: argparse.Namespace) -> int:
     """Handler of ``cabdyn lumped sweep``."""
-    from cabdyn.errors import ModelError
     from cabdyn.progress import stderr_progress
     from lumped.sweep import csv_text, markdown_table, parse_setting
     from lumped.sweep import run_sweep as sweep
@@ -145,12 +145,12 @@ def run_sweep(args: argparse.Namespace) -> int:
     table = markdown_table(result)
     for path, text in ((args.csv, csv_text(result)), (args.markdown, table)):
         if path:
-            _write_whole(Path(path), text, ModelError)
+            _write_whole(Path(path), text)
     sys.stdout.write(table)
     return 0
 
 
-def _write_whole(path: Path, text: str, error: type[Exception]) -> None:
+def _write_whole(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` completely or not at all (temporary file, then rename)."""
     tmp = path.with_name(f".{path.name}.tmp")
     try:
@@ -158,4 +158,4 @@ def _write_whole(path: Path, text: str, error: type[Exception]) -> None:
         tmp.replace(path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        raise error(f"{path}: cannot write ({exc.strerror})") from None
+        raise ModelError(f"{path}: cannot write ({exc.strerror})") from None

@@ -168,3 +168,12 @@ def test_plots_of_an_all_zero_response_draw_without_warnings(tmp_path: Path, cap
         assert main(["lumped", "response", str(path), "--plot", str(tmp_path / "p")]) == 0
     assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["psd_centroid.png",
                                                                    "psd_seat.png"]
+
+
+def test_sweep_table_into_a_missing_directory_exits_2(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "missing" / "s.csv"
+    argv = ["lumped", "sweep", "--set", "mounts.rear.stiffness_scale=2", "--csv", str(target)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"{target}: cannot write" in err and "Traceback" not in err
+    assert not (tmp_path / "missing").exists()
