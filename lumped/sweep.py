@@ -11,7 +11,6 @@ and the transmissibility solved as ``(n_var, n_f, 6, 6)`` batches of at most
 :data:`PAIRS_PER_BATCH` frequency-variant pairs.
 """
 
-
 from __future__ import annotations
 
 from collections.abc import Sequence
