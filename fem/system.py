@@ -73,8 +73,11 @@ class FESystem:
         return r.reduce(self.K), r.reduce(self.M), r.fixed
 
 
-#: Assemblers kept for re-use (parametric studies rebuild the same mesh).
-_CACHE_SIZE = 16
+#: Assemblers kept for re-use (parametric studies rebuild the same mesh).  One model
+#: needs one per shell block (quads, triangles), beam set, point mass, and one for the
+#: mounts and one for the springs: the BR-400 cab 22; at 16 an LRU cache cycled through
+#: by such a model never hits.
+_CACHE_SIZE = 128
 _assemblers: OrderedDict[tuple, Assembler] = OrderedDict()
 
 
@@ -173,7 +176,7 @@ def _point_mass_matrix(pm: PointMass, coords: np.ndarray, ndof: int) -> sp.csr_m
     else:
         shares = np.broadcast_to(pm.inertia / k, (k, 3, 3))
         m_e = point_mass_matrices(np.full(k, pm.mass / k), shares)
-    return Assembler(element_dofs(pm.nodes[:, None]), ndof).matrix(m_e)
+    return assembler_for(pm.nodes[:, None], ndof).matrix(m_e)
 
 
 def _mount_matrices(
@@ -188,7 +191,7 @@ def _mount_matrices(
     offsets = np.array([m.position for m in mounts]) - model.coords[nodes]
     eta = np.array([m.loss_factor for m in mounts])
     K_e, C_e = grounded_spring_matrices(k6, axes, c6, offsets)
-    asm = Assembler(element_dofs(nodes[:, None]), ndof)
+    asm = assembler_for(nodes[:, None], ndof)
     return asm.matrix(K_e), asm.matrix(C_e), asm.matrix(eta[:, None, None] * K_e)
 
 
@@ -198,5 +201,5 @@ def _spring_matrices(model: FEModel, ndof: int) -> tuple[sp.csr_matrix, sp.csr_m
     K_e, C_e = spring_matrices(np.array([s.stiffness for s in springs]),
                                np.array([s.axes for s in springs]),
                                np.array([s.damping for s in springs]))
-    asm = Assembler(element_dofs(np.array([s.nodes for s in springs])), ndof)
+    asm = assembler_for(np.array([s.nodes for s in springs]), ndof)
     return asm.matrix(K_e), asm.matrix(C_e)

@@ -257,3 +257,44 @@ def test_rebuilding_reuses_the_assembly_structure(tmp_path):
     assert assembler_for(conn, a.ndof) is assembler_for(conn.copy(), a.ndof)
     assert assembler_for(conn[::-1], a.ndof) is not assembler_for(conn, a.ndof)
     assert (a.K != b.K).nnz == 0 and (a.M != b.M).nnz == 0
+
+
+def test_rebuilding_a_model_of_many_sets_builds_no_assembler(tmp_path, monkeypatch):
+    """20 shell sets, 3 point masses and a mount: a rebuild finds every index structure."""
+    from fe_builders import plate_grid
+
+    import fem.system
+
+    pts, quads = plate_grid(1.0, 0.8, 5, 4)
+    sets = {f"s{i}": [np.array([i])] for i in range(len(quads))}
+    write_inp(tmp_path / "many.inp", pts, [("quad", quads)], sets)
+    shells = "".join(f'[[shells]]\nset = "s{i}"\nmaterial = "steel"\nthickness = 0.002\n'
+                     for i in range(len(quads)))
+    masses = "".join(f"[[point_masses]]\nposition = [{x}, 0.0, 0.0]\nmass = 1.0\n"
+                     for x in (0.0, 0.4, 1.0))
+    path = write_toml(tmp_path / "many.toml", f"""
+[mesh]
+file = "many.inp"
+[materials.steel]
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+density = 7850.0
+{shells}{masses}
+[[mounts]]
+name = "m"
+position = [0.0, 0.8, 0.0]
+stiffness = [1e5, 1e5, 1e5]
+""")
+    model = load_fe_model(path)
+    first = build_system(model)
+    built = []
+    original = fem.system.Assembler
+
+    def counting(*args, **kwargs):
+        built.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(fem.system, "Assembler", counting)
+    again = build_system(model)
+    assert built == []
+    assert (first.K != again.K).nnz == 0 and (first.M != again.M).nnz == 0
