@@ -76,7 +76,24 @@ def load_fe_model(path: str | Path) -> FEModel:
 def model_from_dict(
     data: dict[str, Any], source: str = "", base_dir: Path = Path("."), path: Path | None = None
 ) -> FEModel:
-    """Build a validated :class:`FEModel` from parsed TOML data (see :func:`load_fe_model`)."""
+    """Build a validated :class:`FEModel` from parsed TOML data (see :func:`load_fe_model`).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed model file.
+    source : str
+        File name put in front of every message.
+    base_dir : Path
+        Directory the mesh and surface files are relative to.
+    path : Path, optional
+        The model file, kept as :attr:`FEModel.source`.
+
+    Raises
+    ------
+    ModelError
+        Naming the key path, set, node or cell at fault.
+    """
     root = Table(data, "", source)
     mesh, tolerance = _parse_mesh(root.table("mesh"), base_dir)
     loc = Locator(mesh, tolerance)
@@ -238,8 +255,17 @@ _TAKES_NU = ("rectangle", "round_tube", "circle")
 def parse_section(t: Table, nu: float = 0.3) -> Section:
     """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``.
 
-    ``nu`` (the material's Poisson ratio) enters the shear coefficients of the
-    solid and round shapes.
+    Parameters
+    ----------
+    t : Table
+        The ``section`` table (sizes in m, ``area`` m^2, ``iy, iz, j`` m^4).
+    nu : float
+        The material's Poisson ratio, which enters the shear coefficients of
+        the solid and round shapes.
+
+    Returns
+    -------
+    fem.sections.Section
     """
     from fem import sections
 

@@ -78,7 +78,20 @@ class MassProperties:
 
 
 def rigid_mass_matrix(M: sp.spmatrix, coords: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """``R^T M R`` (6, 6) for the rigid-body vectors about ``reference``."""
+    """Rigid-body mass matrix ``R^T M R``.
+
+    Parameters
+    ----------
+    M : (6 n, 6 n) sparse [kg, kg m, kg m^2]
+    coords : (n, 3) float [m]
+    reference : (3,) float [m]
+        Point the rotations of the rigid-body vectors ``R`` are taken about.
+
+    Returns
+    -------
+    (6, 6) float
+        On ``[x, y, z, rx, ry, rz]`` about ``reference``.
+    """
     R = rigid_body_vectors(coords, reference)
     return R.T @ np.asarray(M @ R)
 
@@ -125,7 +138,20 @@ def _from_rigid(Mr: np.ndarray, reference: np.ndarray) -> MassProperties:
 
 
 def principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Principal moments (ascending) and axes (rows, right-handed, largest entry positive)."""
+    """Principal moments and axes of an inertia tensor.
+
+    Parameters
+    ----------
+    inertia : (3, 3) float [kg m^2]
+        Symmetric.
+
+    Returns
+    -------
+    moments : (3,) float [kg m^2]
+        Ascending.
+    axes : (3, 3) float
+        Rows, right-handed, each with its largest component positive.
+    """
     moments, vectors = np.linalg.eigh(inertia)
     axes = vectors.T.copy()
     for row in axes:

@@ -101,7 +101,20 @@ def assembler_for(conn: np.ndarray, ndof: int) -> Assembler:
 
 
 def build_system(model: FEModel) -> FESystem:
-    """Assemble ``K``, ``M``, ``C`` and the constraint reduction of ``model``."""
+    """Assemble ``K``, ``M``, ``C``, ``H`` and the constraint reduction of ``model``.
+
+    Parameters
+    ----------
+    model : FEModel
+        A validated model (:func:`fem.loader.load_fe_model`).
+
+    Returns
+    -------
+    FESystem
+        Matrices ``(6 n_nodes, 6 n_nodes)`` on the full DOF numbering
+        ``6 * node + k``, the mass of each contributor, the rigid-link
+        transformation and the supported DOFs.
+    """
     coords = model.coords
     ndof = NDOF_PER_NODE * len(coords)
     zero = sp.csr_matrix((ndof, ndof))
