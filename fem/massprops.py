@@ -150,7 +150,8 @@ def principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     moments : (3,) float [kg m^2]
         Ascending.
     axes : (3, 3) float
-        Rows, right-handed, each with its largest component positive.
+        Rows, each with its largest component positive, then the third reversed
+        if needed to make them right-handed.
     """
     moments, vectors = np.linalg.eigh(inertia)
     axes = vectors.T.copy()
