@@ -316,11 +316,10 @@ def _check_claimed(mesh: Mesh, claimed: np.ndarray, source: str = "") -> None:
     types = mesh.cell_types()
     sets = [n for n, ids in mesh.cell_sets.items() if np.isin(free, ids).any()]
     where = f" (in set(s) {', '.join(repr(s) for s in sets)})" if sets else " (in no set)"
-    shown = ", ".join(f"{c} ({types[c]})" for c in free[:5])
-    more = f" and {len(free) - 5} more" if len(free) > 5 else ""
+    shown = _first_few([f"{c} ({types[c]})" for c in free[:5]], len(free))
     head = f"{source}: " if source else ""
     raise ModelError(f"{head}{mesh.source}: {len(free)} cell(s) claimed by no shell, beam or "
-                     f"support{where}: {shown}{more}; expected every cell in a [[shells]] or "
+                     f"support{where}: {shown}; expected every cell in a [[shells]] or "
                      "[[beams]] set, or in a set that [[supports]], [[rigid_links]], "
                      "[[point_masses]], [[surface_masses]] or [[springs]] use")
 
@@ -344,10 +343,16 @@ def _check_connected(model: FEModel, source: str = "") -> None:
     loose = np.flatnonzero(~used)
     if len(loose):
         pts = model.mesh.points
-        shown = ", ".join(f"{n} at [{', '.join(f'{v:.4g}' for v in pts[n])}]" for n in loose[:5])
-        more = f" and {len(loose) - 5} more" if len(loose) > 5 else ""
+        shown = _first_few([f"{n} at [{', '.join(f'{v:.4g}' for v in pts[n])}]"
+                            for n in loose[:5]], len(loose))
         head = f"{source}: " if source else ""
         raise ModelError(f"{head}{model.mesh.source}: {len(loose)} node(s) not connected to "
-                         f"any element, mount or rigid link: {shown}{more}; expected every "
+                         f"any element, mount or rigid link: {shown}; expected every "
                          "node on an element, mount, spring or rigid link, or all six of its "
                          "DOFs supported")
+
+
+def _first_few(shown: list[str], total: int) -> str:
+    """``"a, b, c and 7 more"``: the items shown out of ``total``."""
+    more = f" and {total - len(shown)} more" if total > len(shown) else ""
+    return ", ".join(shown) + more
