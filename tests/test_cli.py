@@ -37,7 +37,15 @@ def test_model_error_exits_2_with_one_line(tmp_path: Path) -> None:
 
 
 def test_closed_stdout_pipe_is_quiet() -> None:
-    # `cabdyn lumped modes --json | head -c 1`: the reader closes the pipe early.
-    cmd = f"{sys.executable} -m cabdyn lumped modes --json | head -c 1 >/dev/null"
-    proc = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True)
-    assert "Traceback" not in proc.stderr
+    # `cabdyn ... --json | head`: the reader has gone before cabdyn writes, so the
+    # write fails with EPIPE whatever the output size.
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cabdyn", "lumped", "modes", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert "Traceback" not in err and "BrokenPipeError" not in err
