@@ -276,15 +276,30 @@ def parse_section(t: Table, nu: float = 0.3) -> Section:
         t.done()
         extra = {"nu": nu} if shape in _TAKES_NU else {}
         try:
-            return getattr(sections, func)(**sizes, **extra, key=t.path)
+            section = getattr(sections, func)(**sizes, **extra, key=t.path)
         except ModelError as exc:
             raise ModelError(f"{t.source}: {exc}") from None
+        except ArithmeticError:  # the closed forms overflow or underflow for absurd sizes
+            section = None
+        _check_section(t, section, sizes)
+        return section
     values = {k: t.number(k, positive=True) for k in ("area", "iy", "iz", "j")}
     for k in ("shear_area_y", "shear_area_z"):
         if k in t:
             values[k] = t.number(k, positive=True)
     t.done()
     return sections.Section(**values)
+
+
+def _check_section(t: Table, section: Section | None, sizes: dict[str, float]) -> None:
+    """The properties of a standard shape must be finite and positive (float range)."""
+    keys = ("area", "iy", "iz", "j")
+    found = {} if section is None else {k: float(getattr(section, k)) for k in keys}
+    if section is None or not all(np.isfinite(v) and v > 0.0 for v in found.values()):
+        shown = (", ".join(f"{k} = {v:.3g}" for k, v in found.items())
+                 or "no number (overflow or underflow)")
+        raise t.error(None, f"sizes {sizes} give {shown}; expected finite section "
+                            "properties > 0 (sizes in m)")
 
 
 def _parse_modes(t: Table | None) -> ModeSettings:

@@ -191,3 +191,14 @@ def test_unclaimed_cells_name_the_model_file_and_the_remedy(tmp_path):
     with pytest.raises(ModelError, match=r"m\.toml: .*m\.inp: 2 cell\(s\) claimed by no .*; "
                                          r"expected every cell in a \[\[shells\]\] or"):
         load_fe_model(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("sizes", ["width = 1e-300, height = 1e300",     # overflow
+                                   "width = 1e-200, height = 1e-200",    # underflow
+                                   "width = 1e-120, height = 1e-120"])   # area 1e-240 but j 0
+def test_section_sizes_out_of_float_range(tmp_path, sizes):
+    text = _sub('{ shape = "box", width = 0.05, height = 0.05, wall = 0.003 }',
+                '{ shape = "rectangle", ' + sizes + ' }')
+    with pytest.raises(ModelError, match=r"beams\[0\]\.section: sizes .* expected finite "
+                                         r"section properties > 0"):
+        load_fe_model(_write(tmp_path, text))
