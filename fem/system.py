@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cabdyn.errors import ModelError
 from fem.assembly import Assembler
 from fem.constraints import Reduction, build_reduction
 from fem.dofs import NDOF_PER_NODE, element_dofs
@@ -121,13 +122,15 @@ def build_system(model: FEModel) -> FESystem:
     K, M, C, H = zero, zero, zero, zero
     parts: dict[str, sp.csr_matrix] = {}
     for prop in model.shells:
-        for conn, k_e, m_e in _shell_matrices(prop, coords):
+        for conn, ids, k_e, m_e in _shell_matrices(prop, coords):
+            _check_finite(model, prop.set, ids, k_e, m_e)
             asm = assembler_for(conn, ndof)
             K = K + asm.matrix(k_e)
             _add_part(parts, prop.set, asm.matrix(m_e))
     for prop in model.beams:
         asm = assembler_for(prop.lines, ndof)
         k_e, m_e = _beam_matrices(prop, coords)
+        _check_finite(model, prop.set, prop.line_ids, k_e, m_e)
         K = K + asm.matrix(k_e)
         _add_part(parts, prop.set, asm.matrix(m_e))
     for pm in model.point_masses:
@@ -146,26 +149,43 @@ def build_system(model: FEModel) -> FESystem:
                     sp.csr_matrix(H), parts, reduction, grounded)
 
 
+def _check_finite(model: FEModel, name: str, ids: np.ndarray, *mats: np.ndarray) -> None:
+    """Element matrices ``(n, d, d)`` must be finite: absurd magnitudes overflow."""
+    for mat in mats:
+        bad = ~np.isfinite(mat.reshape(len(mat), -1)).all(axis=1)
+        if bad.any():
+            first = int(np.flatnonzero(bad)[0])
+            raise ModelError(
+                f"{model.source or model.mesh.source}: set {name!r}: the matrices of cell "
+                f"{ids[first]} are not finite ({int(bad.sum())} cell(s) alike); expected "
+                "thickness, section and material values of a real structure in SI units "
+                "(m, Pa, kg/m^3)")
+
+
 def _add_part(parts: dict[str, sp.csr_matrix], name: str, matrix: sp.csr_matrix) -> None:
     parts[name] = parts[name] + matrix if name in parts else matrix
 
 
 def _shell_matrices(
     prop: ShellProperty, coords: np.ndarray
-) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``(conn, K_e, M_e)`` of the quadrilaterals, then of the triangles, of ``prop``."""
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(conn, cell ids, K_e, M_e)`` of the quadrilaterals, then the triangles, of ``prop``."""
     from fem.elements import shell
 
     mat = prop.material
-    for conn, stiff, mass in ((prop.quads, shell.quad_stiffness, shell.quad_mass),
-                              (prop.trias, shell.tri_stiffness, shell.tri_mass)):
+    for conn, ids, stiff, mass in ((prop.quads, prop.quad_ids, shell.quad_stiffness,
+                                    shell.quad_mass),
+                                   (prop.trias, prop.tria_ids, shell.tri_stiffness,
+                                    shell.tri_mass)):
         if len(conn) == 0:
             continue
         n = len(conn)
         xyz = coords[conn]
         t, E = np.full(n, prop.thickness), np.full(n, mat.youngs_modulus)
         nu, rho = np.full(n, mat.poisson_ratio), np.full(n, mat.density)
-        yield conn, stiff(xyz, t, E, nu), mass(xyz, t, rho, lumped=prop.lumped_mass)
+        with np.errstate(over="ignore", invalid="ignore"):  # reported by _check_finite
+            k_e, m_e = stiff(xyz, t, E, nu), mass(xyz, t, rho, lumped=prop.lumped_mass)
+        yield conn, ids, k_e, m_e
 
 
 def _beam_matrices(prop: BeamProperty, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -175,10 +195,10 @@ def _beam_matrices(prop: BeamProperty, coords: np.ndarray) -> tuple[np.ndarray, 
     xyz = coords[prop.lines]
     orient = np.broadcast_to(prop.orientation, (n, 3))
     mat = prop.material
-    k_e = beam.beam_stiffness(xyz, orient, prop.section, np.full(n, mat.youngs_modulus),
-                              np.full(n, mat.shear_modulus))
-    m_e = beam.beam_mass(xyz, orient, prop.section, np.full(n, mat.density),
-                         np.full(n, mat.youngs_modulus), np.full(n, mat.shear_modulus))
+    E, G = np.full(n, mat.youngs_modulus), np.full(n, mat.shear_modulus)
+    with np.errstate(over="ignore", invalid="ignore"):  # reported by _check_finite
+        k_e = beam.beam_stiffness(xyz, orient, prop.section, E, G)
+        m_e = beam.beam_mass(xyz, orient, prop.section, np.full(n, mat.density), E, G)
     return k_e, m_e
 
 

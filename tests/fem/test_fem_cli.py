@@ -148,3 +148,25 @@ thickness = 0.01
     assert out["by_set"]["plate"]["centroid_m"] is None
     assert main(["fem", "modes", path]) == 2
     assert "m.toml: the model has no mass" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["mass", "modes"])
+def test_overflowing_properties_are_named(tmp_path, capsys, command):
+    pts, quads = plate_grid(1.0, 1.0, 1, 1)
+    write_inp(tmp_path / "m.inp", pts, [("quad", quads)], {"plate": [np.array([0])]})
+    path = str(write_toml(tmp_path / "m.toml", """
+[mesh]
+file = "m.inp"
+[materials.steel]
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+density = 7850.0
+[[shells]]
+set = "plate"
+material = "steel"
+thickness = 1e150
+"""))                                                   # t^3 overflows the float range
+    assert main(["fem", command, path]) == 2
+    err = capsys.readouterr().err
+    assert "m.toml: set 'plate': the matrices of cell 0 are not finite" in err
+    assert "Traceback" not in err and "RuntimeWarning" not in err
