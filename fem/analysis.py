@@ -127,7 +127,7 @@ def modal_analysis(
     """
     system = system or build_system(model)
     if not system.M.diagonal().sum() > 0.0:
-        raise ModelError(f"{model.source or model.mesh.source}: the model has no mass (every "
+        raise ModelError(f"{_where(model)}: the model has no mass (every "
                          "density and point mass is zero); expected a positive mass for "
                          "natural modes")
     count = int(count or model.modes.count)
@@ -191,7 +191,7 @@ def connectivity_mechanism(model: FEModel, system: FESystem) -> Mechanism | None
     nodes = np.flatnonzero(np.isin(label, floating))
     sets = _sets_of(model, nodes)
     kind = "unconnected to the rest" if not system.grounded else "with no support or mount"
-    message = (f"{model.mesh.source}: the model has {n_parts} separate parts; "
+    message = (f"{_where(model)}: the model has {n_parts} separate parts; "
                f"{len(floating)} part(s) {kind} ({len(nodes)} nodes: "
                f"{_list(nodes)}; sets {', '.join(map(repr, sets)) or 'none'}) would give "
                f"{6 * len(floating)} extra zero-frequency modes")
@@ -211,10 +211,16 @@ def _zero_mode_mechanism(model: FEModel, system: FESystem, zero_shapes: np.ndarr
     sets = _sets_of(model, nodes)
     found = zero_shapes.shape[1]
     state = "free" if expected else "supported or mounted"
-    message = (f"{model.mesh.source}: the {state} model has {found} zero-frequency modes, "
+    message = (f"{_where(model)}: the {state} model has {found} zero-frequency modes, "
                f"expected {expected}: a mechanism or a missing restraint; nodes most "
                f"involved: {_list(nodes)}; sets {', '.join(map(repr, sets)) or 'none'}")
     return Mechanism(message, found - expected, np.asarray(nodes), sets)
+
+
+def _where(model: FEModel) -> str:
+    """``model.toml (mesh cab.msh)`` for messages (the mesh alone for a model built in code)."""
+    mesh = model.mesh.source
+    return f"{model.source} (mesh {mesh})" if model.source is not None else mesh
 
 
 def _sets_of(model: FEModel, nodes: np.ndarray) -> tuple[str, ...]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -147,7 +148,7 @@ thickness = 0.01
     assert out["mass_kg"] == 0.0 and out["centroid_m"] is None    # no centroid to report
     assert out["by_set"]["plate"]["centroid_m"] is None
     assert main(["fem", "modes", path]) == 2
-    assert "m.toml: the model has no mass" in capsys.readouterr().err
+    assert re.search(r"m\.toml \(mesh .*m\.inp\): the model has no mass", capsys.readouterr().err)
 
 
 @pytest.mark.parametrize("command", ["mass", "modes"])
