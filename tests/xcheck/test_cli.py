@@ -99,8 +99,11 @@ def test_run_writes_everything_or_nothing(box_model, tmp_path, capsys, monkeypat
         raise OSError("simulated failure while rendering")
 
     monkeypatch.setattr(render, "render_modes", broken)
-    with pytest.raises(OSError, match="simulated"):
-        main(["run", str(box_model), "--out", str(out)])
+    # The command line turns the file-system error into a one-line message, exit 2.
+    assert main(["run", str(box_model), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "cabdyn: error: simulated failure while rendering" in err
+    assert "Traceback" not in err
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")]
     monkeypatch.undo()
