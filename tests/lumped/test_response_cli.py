@@ -137,8 +137,9 @@ def test_failed_plotting_leaves_the_directory_untouched(tmp_path: Path, capsys,
         return real(*args, **kwargs)
 
     monkeypatch.setattr(lumped.plots, "plot_location_psd", fail_second)
-    with pytest.raises(OSError, match="disk full"):
-        main(["lumped", "response", "--plot", str(out)])
+    # A refused write is reported on one line with exit status 2, not a traceback.
+    assert main(["lumped", "response", "--plot", str(out)]) == 2
+    assert capsys.readouterr().err.strip() == "cabdyn: error: disk full"
     # All or nothing: the first figure was drawn but must not have replaced the old file.
     assert sorted(p.name for p in out.iterdir()) == ["psd_centroid.png"]
     assert (out / "psd_centroid.png").read_bytes() == b"old"
