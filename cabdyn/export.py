@@ -4,9 +4,11 @@
   *time* is the mode's frequency [Hz]; each step carries the point fields
   ``displacement`` (n, 3), ``rotation`` (n, 3) when known and ``magnitude``.
   In ParaView: open it, apply *Warp By Vector* on ``displacement`` and step
-  through time to walk through the modes; with the *Animate Modes* option of
-  the warp/animation view the selected mode oscillates.  Data are stored inline
-  as XML so the file is self-contained (no HDF5 side file).
+  through time to walk through the modes in frequency order; to make one mode
+  oscillate, keep its time step and animate the warp's scale factor.  (The
+  *Animate Vibrations* / mode-shape option belongs to ParaView's Exodus reader
+  and does not apply to XDMF.)  Data are stored inline as XML so the file is
+  self-contained (no HDF5 side file).
 - ``modes.vtu``: one mesh with every mode as point data ``mode_NN_<f>Hz``.
 
 Time values must increase strictly; equal frequencies (repeated modes) are
@@ -32,7 +34,18 @@ def _cells(modes: ModeSet) -> list[tuple[str, np.ndarray]]:
 
 
 def mode_times(frequencies_hz: np.ndarray) -> np.ndarray:
-    """Strictly increasing time values from ascending frequencies [Hz]."""
+    """Strictly increasing time values from ascending frequencies.
+
+    Parameters
+    ----------
+    frequencies_hz : (k,) float [Hz]
+        Ascending; equal neighbours allowed.
+
+    Returns
+    -------
+    (k,) float [Hz]
+        The frequencies, each repeat moved up by one unit in the last place.
+    """
     t = np.array(frequencies_hz, dtype=float)
     for k in range(1, len(t)):
         if t[k] <= t[k - 1]:
@@ -51,6 +64,17 @@ def write_xdmf(modes: ModeSet, path: str | Path) -> Path:
     The mesh is written once, in the first step (a ``Mixed`` topology holding
     every cell type), and every later step includes it with an XInclude, as
     dolfin does; ParaView and meshio read it as one time-dependent grid.
+
+    Parameters
+    ----------
+    modes : ModeSet
+        Point fields per step: ``displacement`` (n, 3) [m per unit modal
+        amplitude], ``magnitude`` (n,) and, when known, ``rotation`` (n, 3) [rad].
+    path : str or Path
+
+    Returns
+    -------
+    Path
     """
     import xml.etree.ElementTree as ET
 
@@ -116,7 +140,18 @@ def _data_item(parent, values: np.ndarray) -> None:
 
 
 def write_vtu(modes: ModeSet, path: str | Path) -> Path:
-    """One VTU with every mode's displacement (and rotation) as point data."""
+    """One VTU with every mode's displacement (and rotation) as point data.
+
+    Parameters
+    ----------
+    modes : ModeSet
+        Written as point arrays ``mode_NN_<f>Hz`` (n, 3) and ``..._rotation`` (n, 3).
+    path : str or Path
+
+    Returns
+    -------
+    Path
+    """
     import meshio
 
     data = {}
