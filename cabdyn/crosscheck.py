@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 #: Default rigid fraction above which an FE mode may be paired with a lumped mode.
@@ -64,7 +65,8 @@ class RigidProjection:
     modal_mass: np.ndarray
 
 
-def rigid_projection(shapes: np.ndarray, M, rigid: np.ndarray) -> RigidProjection:
+def rigid_projection(shapes: np.ndarray, M: np.ndarray | sp.spmatrix,
+                     rigid: np.ndarray) -> RigidProjection:
     """M-orthogonal projection of mode shapes onto the rigid-body vectors.
 
     Parameters
@@ -84,7 +86,8 @@ def rigid_projection(shapes: np.ndarray, M, rigid: np.ndarray) -> RigidProjectio
     if shapes.ndim == 1:
         shapes = shapes[:, None]
     MR = np.asarray(M @ rigid)                       # (ndof, 6)
-    M_r = _symmetric(rigid.T @ MR)
+    M_r = rigid.T @ MR
+    M_r = 0.5 * (M_r + M_r.T)                        # symmetric to rounding
     q = np.linalg.solve(M_r, MR.T @ shapes)          # (6, n)
     modal_mass = np.einsum("in,in->n", shapes, np.asarray(M @ shapes))
     rigid_mass = np.einsum("in,ij,jn->n", q, M_r, q)
@@ -108,6 +111,7 @@ def energy_share(lumped_shapes: np.ndarray, projection: RigidProjection) -> np.n
     Parameters
     ----------
     lumped_shapes : (6, p) float
+        Lumped modes ``[x, y, z, rx, ry, rz]`` about the projection's reference point.
     projection : RigidProjection
         Of ``n`` FE modes.
 
@@ -188,7 +192,17 @@ def cross_orthogonality(a: np.ndarray, b: np.ndarray, W: np.ndarray) -> np.ndarr
 
 @dataclass(frozen=True)
 class Pair:
-    """One lumped mode paired with one FE mode (indices 0-based)."""
+    """One lumped mode paired with one FE mode.
+
+    Attributes
+    ----------
+    lumped, fe : int
+        0-based indices into the lumped and FE frequency lists.
+    mac : float
+        MAC of the two 6-vectors.
+    frequency_error_pct : float [%]
+        ``100 (f_FE - f_lumped) / f_lumped``; NaN for a lumped mode at 0 Hz.
+    """
 
     lumped: int
     fe: int
@@ -296,9 +310,8 @@ class Comparison:
 
     @property
     def structural(self) -> np.ndarray:
-        """Indices of FE modes not paired and below the rigid-fraction threshold."""
-        low = self.rigid_fraction <= self.threshold
-        return np.flatnonzero(low)
+        """Indices of the FE modes at or below the rigid-fraction threshold (never paired)."""
+        return np.flatnonzero(self.rigid_fraction <= self.threshold)
 
     @property
     def unpaired_rigid(self) -> np.ndarray:
@@ -337,7 +350,7 @@ def compare(
     lumped_shapes: np.ndarray,
     fe_frequencies_hz: np.ndarray,
     fe_shapes: np.ndarray,
-    M,
+    M: np.ndarray | sp.spmatrix,
     rigid: np.ndarray,
     threshold: float = RIGID_THRESHOLD,
     min_mac: float = MIN_PAIR_MAC,
@@ -387,8 +400,3 @@ def compare(
 def _columns(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a)
     return a[:, None] if a.ndim == 1 else a
-
-
-def _symmetric(A: np.ndarray) -> np.ndarray:
-    A = np.asarray(A, dtype=float)
-    return 0.5 * (A + A.T)
