@@ -162,9 +162,11 @@ def _draw(pv, plotter, modes: ModeSet, i: int, view: str, phase: float = 1.0,
                      show_scalar_bar=False, lighting=False)
     plotter.add_mesh(deformed, scalars="|u|", cmap="viridis", clim=(0.0, 1.0), line_width=3,
                      show_edges=False, ambient=0.35, diffuse=0.65, specular=0.0,
-                     scalar_bar_args={"title": "displacement (relative)", "n_labels": 3,
+                     scalar_bar_args={"title": "displacement\n(relative)", "n_labels": 3,
                                       "fmt": "%.1f", "title_font_size": font_size,
-                                      "label_font_size": font_size})
+                                      "label_font_size": font_size, "vertical": True,
+                                      "position_x": 0.87, "position_y": 0.2,
+                                      "width": 0.06, "height": 0.6})
     plotter.add_text(f"{modes.title(i)}  [{view}]", font_size=font_size, position="upper_left")
     _set_camera(plotter, position, focal, up, scale)
 
