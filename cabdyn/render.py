@@ -227,7 +227,17 @@ class Canvas:
 
 
 def save_png(pixels: np.ndarray, path: str | Path) -> Path:
-    """Write RGB pixels as a PNG without metadata (same pixels, same bytes)."""
+    """Write RGB pixels as a PNG without metadata (same pixels, same bytes).
+
+    Parameters
+    ----------
+    pixels : (h, w, 3) uint8
+    path : str or Path
+
+    Returns
+    -------
+    Path
+    """
     from PIL import Image
 
     Image.fromarray(np.ascontiguousarray(pixels)).save(path, format="PNG", optimize=False)
@@ -235,7 +245,17 @@ def save_png(pixels: np.ndarray, path: str | Path) -> Path:
 
 
 def tile(images: Sequence[np.ndarray], columns: int = 2) -> np.ndarray:
-    """Tile equally sized images row by row, with a 2-pixel grey gutter."""
+    """Tile equally sized images row by row, with a 2-pixel grey gutter.
+
+    Parameters
+    ----------
+    images : sequence of (h, w, 3) uint8
+    columns : int
+
+    Returns
+    -------
+    (rows h + (rows - 1) 2, columns w + (columns - 1) 2, 3) uint8
+    """
     h, w, _ = images[0].shape
     rows = -(-len(images) // columns)
     gap = 2
@@ -271,7 +291,24 @@ def render_view(modes: ModeSet, i: int, view: str, path: str | Path,
 
 def render_gif(modes: ModeSet, i: int, path: str | Path, view: str = "iso",
                frames: int = 16, canvas: Canvas | None = None) -> Path:
-    """An animated GIF of mode index ``i`` oscillating through one period."""
+    """An animated GIF of mode index ``i`` oscillating through one period.
+
+    Parameters
+    ----------
+    modes : ModeSet
+    i : int
+        Mode index (0-based into ``modes``).
+    path : str or Path
+    view : {"iso", "front", "side", "top"}
+    frames : int
+        Frames per period (phases ``sin(2 pi k / frames)``), 80 ms each.
+    canvas : Canvas, optional
+        A window of :data:`GIF_SIZE` to reuse (a fresh one when omitted).
+
+    Returns
+    -------
+    Path
+    """
     from PIL import Image
 
     own = canvas is None
@@ -288,7 +325,13 @@ def render_gif(modes: ModeSet, i: int, path: str | Path, view: str = "iso",
 
 def render_overview(modes: ModeSet, path: str | Path, view: str = "iso",
                     columns: int = 3) -> Path:
-    """Every mode of ``modes`` in one ``view``, tiled ``columns`` wide into one PNG."""
+    """Every mode of ``modes`` in one ``view``, tiled ``columns`` wide into one PNG.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with Canvas(WINDOW_SIZE) as canvas:
         images = [canvas.image(modes, i, view) for i in range(modes.count)]
     return save_png(tile(images, columns), path)
@@ -308,6 +351,20 @@ def render_modes(
 
     Files are ``mode_NN_<view>.png``, ``mode_NN_sheet.png`` (the views tiled
     2 x 2) and, with ``gif``, ``mode_NN.gif``.
+
+    Parameters
+    ----------
+    modes : ModeSet
+    out : str or Path
+        Directory (created when missing).
+    views : sequence of str
+        Out of :data:`VIEWS`.
+    sheet : bool
+        Also write the views tiled into one sheet per mode.
+    gif : bool
+    gif_frames : int
+    progress : callable
+        Called as ``progress(done, total, "rendering modes")`` after each mode.
 
     Returns
     -------
