@@ -87,14 +87,20 @@ def test_stiff_cab_limit_matches_the_lumped_model(make_box, mounts):
     assert c.fe_frequencies_hz[6] > 10 * c.lumped_frequencies_hz.max()
 
 
-def test_stiff_cab_frequencies_have_converged(box_model):
-    # "E scaled up until the paired frequencies stop changing": 1e5 and 1e6 agree.
-    model = box_model
-    f5 = analyse(model, stiffness_scale=1e5).comparison
-    f6 = analyse(model, stiffness_scale=1e6).comparison
-    a = f5.fe_frequencies_hz[f5.paired_fe]
-    b = f6.fe_frequencies_hz[f6.paired_fe]
-    np.testing.assert_allclose(a, b, rtol=2e-4)
+def test_stiff_cab_frequencies_converge_as_one_over_the_stiffness(box_model):
+    # "E scaled up until the paired frequencies stop changing": with the cab's compliance
+    # in series with the mounts, f / f_rigid = sqrt(1 - s) with strain share s ~ 1 / E,
+    # so the gap to the lumped frequencies falls as 1 / factor (slope -1 on a log-log
+    # scale; 0.05 allows for the second-order term at 1e3).
+    factors = np.array([1e3, 1e4, 1e5])
+    gaps = []
+    for factor in factors:
+        c = analyse(box_model, stiffness_scale=factor).comparison
+        f = c.fe_frequencies_hz[c.paired_fe]
+        gaps.append(np.max(np.abs(f / c.lumped_frequencies_hz - 1)))
+    slope = np.polyfit(np.log(factors), np.log(gaps), 1)[0]
+    assert slope == pytest.approx(-1.0, abs=0.05)
+    assert gaps[-1] < 1e-3  # the 0.1 % at 1e5
 
 
 def test_scale_stiffness_scales_moduli_only(box_model):
