@@ -8,6 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+#: The default rigid-fraction threshold, as ``cabdyn.crosscheck.RIGID_THRESHOLD`` (kept
+#: here so that ``--help`` does not import numpy; a test checks the two agree).
+DEFAULT_THRESHOLD_TEXT = "0.3"
+
 
 def register(subparsers: Any) -> None:
     """Add the ``compare``, ``render`` and ``run`` commands to ``subparsers``."""
@@ -57,7 +61,8 @@ def _common(p: argparse.ArgumentParser, threshold: bool = True) -> None:
                         "study, e.g. 1e5)")
     if threshold:
         p.add_argument("--threshold", type=_fraction, default=None, metavar="F",
-                       help="rigid fraction above which FE modes may be paired (default 0.5)")
+                       help="rigid fraction above which FE modes may be paired "
+                            f"(default {DEFAULT_THRESHOLD_TEXT})")
 
 
 def _positive_int(text: str) -> int:

@@ -119,3 +119,13 @@ def test_run_writes_everything_or_nothing(box_model, tmp_path, capsys, monkeypat
     assert max(abs(p["frequency_error_pct"]) for p in limit["pairs"]) < 0.1
     assert min(p["mac"] for p in limit["pairs"]) >= 0.999
     assert "Stiff-cab limit" in (out / "report.md").read_text()
+
+
+def test_threshold_help_states_the_default_in_use(capsys):
+    # The help text is kept free of numpy imports; it must still quote the real default.
+    from cabdyn.crosscheck import RIGID_THRESHOLD
+
+    with pytest.raises(SystemExit):
+        main(["compare", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert f"(default {RIGID_THRESHOLD:g})" in help_text
