@@ -6,7 +6,11 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from cabdyn.pipeline import CrossCheck
+    from cabdyn.progress import Progress
 
 #: The default rigid-fraction threshold, as ``cabdyn.crosscheck.RIGID_THRESHOLD`` (kept
 #: here so that ``--help`` does not import numpy; a test checks the two agree).
@@ -92,21 +96,42 @@ def _fraction(text: str) -> float:
     return value
 
 
-def _analyse(args: argparse.Namespace):
+def step_progress() -> Progress:
+    """Progress on stderr: every new step label at once, repeats of a label throttled.
+
+    A plain throttled callback drops the short steps that follow one another
+    within its interval, and with them the label of the long step that comes
+    next (the FE modes).
+    """
+    from cabdyn.progress import stderr_progress
+
+    eager, throttled = stderr_progress(0.0), stderr_progress()
+    last = [None]
+
+    def report(done: int, total: int, label: str = "") -> None:
+        if label != last[0]:
+            last[0] = label
+            eager(done, total, label)
+        else:
+            throttled(done, total, label)
+
+    return report
+
+
+def _analyse(args: argparse.Namespace, progress: Progress) -> CrossCheck:
     from cabdyn.crosscheck import RIGID_THRESHOLD
     from cabdyn.pipeline import analyse
-    from cabdyn.progress import stderr_progress
 
     threshold = getattr(args, "threshold", None) or RIGID_THRESHOLD
     return analyse(args.model, stiffness_scale=args.stiffen, threshold=threshold,
-                   progress=stderr_progress())
+                   progress=progress)
 
 
 def run_compare(args: argparse.Namespace) -> int:
     """``cabdyn compare FILE [--json]``."""
     from cabdyn.outputs import dump_json
 
-    result = _analyse(args)
+    result = _analyse(args, step_progress())
     if args.json:
         print(dump_json(result.as_dict()))
         return 0
@@ -114,7 +139,7 @@ def run_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def comparison_table(result: Any) -> str:
+def comparison_table(result: CrossCheck) -> str:
     """The pairing as a plain-text table (lumped vs FE, error, MAC, rigid fraction)."""
     c = result.comparison
     m = result.mass
@@ -142,10 +167,10 @@ def run_render(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cabdyn.outputs import staged_directory
-    from cabdyn.progress import stderr_progress
     from cabdyn.render import render_modes
 
-    result = _analyse(args)
+    progress = step_progress()
+    result = _analyse(args, progress)
     n_fe = len(result.fe_modes.frequencies_hz)
     if args.modes is None:
         idx = result.rendered_modes()
@@ -153,8 +178,7 @@ def run_render(args: argparse.Namespace) -> int:
         idx = np.arange(min(args.modes, n_fe))
     out = Path(args.out)
     with staged_directory(out) as stage:
-        files = render_modes(result.mode_set(idx), stage, gif=args.gif,
-                             progress=stderr_progress())
+        files = render_modes(result.mode_set(idx), stage, gif=args.gif, progress=progress)
         names = [p.relative_to(stage) for p in files]
     for name in names:
         print(out / name)
@@ -166,11 +190,10 @@ def run_run(args: argparse.Namespace) -> int:
     import time
 
     from cabdyn.pipeline import LIMIT_SCALE, run
-    from cabdyn.progress import stderr_progress
 
     start = time.monotonic()
     result, written = run(args.model, args.out, stiffness_scale=args.stiffen, gif=args.gif,
-                          thesis=args.thesis, progress=stderr_progress(),
+                          thesis=args.thesis, progress=step_progress(),
                           limit_scale=None if args.no_limit else LIMIT_SCALE)
     print(comparison_table(result))
     print(f"{len(written.files)} files in {written.out} ({time.monotonic() - start:.1f} s); "

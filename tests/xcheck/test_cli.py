@@ -129,3 +129,18 @@ def test_threshold_help_states_the_default_in_use(capsys):
         main(["compare", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())
     assert f"(default {RIGID_THRESHOLD:g})" in help_text
+
+
+def test_step_progress_shows_every_step_label(capsys):
+    # Steps reported within the throttle interval must all appear; repeats of one
+    # label (a per-mode loop) are throttled.
+    from cabdyn.cli_xcheck import step_progress
+
+    report = step_progress()
+    for k, label in enumerate(("reading", "lumped", "FE modes")):
+        report(k, 6, label)
+    for i in range(50):
+        report(i, 50, "rendering modes")
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split()[0] for line in lines[:3]] == ["reading", "lumped", "FE"]
+    assert 1 <= sum("rendering" in line for line in lines) < 50
