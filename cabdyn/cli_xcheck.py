@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from cabdyn.argtypes import fraction, positive_float, positive_int
 
 if TYPE_CHECKING:
     from cabdyn.pipeline import CrossCheck
@@ -33,7 +34,7 @@ def register(subparsers: Any) -> None:
         description="Isometric, front, side and top views and a four-view sheet per mode.")
     p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--modes", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--modes", type=positive_int, default=None, metavar="N",
                    help="render the first N FE modes (default: the paired mount modes and "
                         "the first structural ones)")
     p.add_argument("--gif", action="store_true", help="also write an animated GIF per mode")
@@ -60,40 +61,13 @@ def register(subparsers: Any) -> None:
 
 
 def _common(p: argparse.ArgumentParser, threshold: bool = True) -> None:
-    p.add_argument("--stiffen", type=_positive_float, default=1.0, metavar="FACTOR",
+    p.add_argument("--stiffen", type=positive_float, default=1.0, metavar="FACTOR",
                    help="scale every Young's and shear modulus of the cab (stiff-cab limit "
                         "study, e.g. 1e5)")
     if threshold:
-        p.add_argument("--threshold", type=_fraction, default=None, metavar="F",
+        p.add_argument("--threshold", type=fraction, default=None, metavar="F",
                        help="rigid fraction above which FE modes may be paired "
                             f"(default {DEFAULT_THRESHOLD_TEXT})")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if not (value > 0.0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive finite number, found {text}")
-    return value
-
-
-def _fraction(text: str) -> float:
-    value = _positive_float(text)
-    if value >= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), found {text}")
-    return value
 
 
 def step_progress() -> Progress:
