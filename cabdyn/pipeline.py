@@ -26,6 +26,7 @@ from cabdyn.fe_to_lumped import (
 from cabdyn.outputs import dump_json, staged_directory
 from cabdyn.progress import Progress, no_progress
 from cabdyn.render import ModeSet
+from cabdyn.schema import load_toml
 from fem.analysis import FEModes, modal_analysis
 from fem.loader import load_fe_model
 from fem.massprops import MassProperties, mass_properties
@@ -54,6 +55,34 @@ _STEPS = 6
 def builtin_model_path() -> Path:
     """The BR-400 cab model file shipped in the ``meshes`` package."""
     return Path(str(resources.files("meshes") / "br400" / "cab.toml"))
+
+
+def load_model(path: str | Path) -> FEModel:
+    """Read an FE model file; a lumped model file given instead is named as such.
+
+    Raises
+    ------
+    ModelError
+        As :func:`fem.loader.load_fe_model`; for a lumped model file (a
+        ``[body]`` table and no ``[mesh]``) the message says so.
+    """
+    try:
+        return load_fe_model(path)
+    except ModelError:
+        if _is_lumped_file(path):
+            raise ModelError(
+                f"{path}: this is a lumped model file ([body], no [mesh]); the cross-check "
+                "needs an FE model file with a [mesh] (docs/model-file-fem.md). For the "
+                "lumped model alone use 'cabdyn lumped modes'") from None
+        raise
+
+
+def _is_lumped_file(path: str | Path) -> bool:
+    try:
+        data = load_toml(path)
+    except ModelError:
+        return False
+    return "body" in data and "mesh" not in data
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +204,7 @@ def analyse(
     -------
     CrossCheck
     """
-    model = source if isinstance(source, FEModel) else load_fe_model(source)
+    model = source if isinstance(source, FEModel) else load_model(source)
     progress(0, _STEPS, "reading and assembling the FE model")
     if stiffness_scale != 1.0:
         model = scale_stiffness(model, stiffness_scale)

@@ -144,3 +144,12 @@ def test_step_progress_shows_every_step_label(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert [line.split()[0] for line in lines[:3]] == ["reading", "lumped", "FE"]
     assert 1 <= sum("rendering" in line for line in lines) < 50
+
+
+def test_a_lumped_model_file_is_named_as_such(capsys):
+    from lumped.loader import builtin_model_path
+
+    assert main(["compare", str(builtin_model_path()), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "this is a lumped model file" in err and "cabdyn lumped modes" in err
+    assert "Traceback" not in err
