@@ -349,8 +349,9 @@ def heatmap_columns(comparison: Comparison) -> int:
 def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, Path]:
     c = result.comparison
     n = heatmap_columns(c)
-    fe_names = [f"{i + 1}" + ("" if f > c.threshold else "s")
-                for i, f in enumerate(c.rigid_fraction[:n])]
+    eligible = c.rigid_fraction[:n] > c.threshold
+    fe_names = [f"{j + 1}" + ("" if ok else "s") for j, ok in enumerate(eligible)]
+    note = f"s, grey: structural, rigid fraction <= {c.threshold:g}"
     lumped_names = [f"{i + 1} {d}" for i, d in enumerate(result.lumped_modes.dominant)]
     pairs = [(p.lumped, p.fe) for p in c.pairs]
     charts = {}
@@ -362,7 +363,8 @@ def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, P
     ):
         charts[key] = plots.mac_heatmap(matrix[:, :n], stage / f"{key}.png",
                                         row_labels=lumped_names, col_labels=fe_names,
-                                        highlight=pairs, title=title)
+                                        highlight=pairs, title=title,
+                                        muted=np.flatnonzero(~eligible), muted_note=note)
     from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ, thesis_match
 
     reference = None

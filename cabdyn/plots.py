@@ -38,6 +38,8 @@ def mac_heatmap(
     col_labels: Sequence[str],
     title: str = "MAC (lumped x FE)",
     highlight: Sequence[tuple[int, int]] = (),
+    muted: Sequence[int] = (),
+    muted_note: str = "grey: not eligible for pairing",
 ) -> Path:
     """A heat map of a MAC matrix with its values written in the cells (below 0.005: blank).
 
@@ -48,22 +50,41 @@ def mac_heatmap(
         PNG to write.
     row_labels, col_labels : sequences of str
         Tick labels (lumped modes, FE modes).
+    title : str
     highlight : sequence of (row, column)
         Cells outlined (the pairs).
+    muted : sequence of int
+        Columns drawn grey with grey values: FE modes whose rigid part is too
+        small to count (a structural mode's MAC on the 6-vectors can be near 1
+        although its rigid motion is negligible).
+    muted_note : str
+        Explanation printed under the x axis when ``muted`` is not empty.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     plt = _pyplot()
+    mac = np.asarray(mac, dtype=float)
     p, n = mac.shape
+    grey = np.zeros((p, n), dtype=bool)
+    grey[:, np.asarray(muted, dtype=int)] = True
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * n + 2.5), 0.55 * p + 2.2))
     try:
-        im = ax.imshow(mac, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
+        im = ax.imshow(np.where(grey, np.nan, mac), vmin=0.0, vmax=1.0, cmap="Blues",
+                       aspect="auto")
+        ax.imshow(np.where(grey, 1.0, np.nan), vmin=0.0, vmax=4.0, cmap="Greys",
+                  aspect="auto")
         for i, j in zip(*np.nonzero(mac >= 0.005)):  # blank cells read as 0.00
+            colour = "0.45" if grey[i, j] else "white" if mac[i, j] > 0.6 else "black"
             ax.text(j, i, f"{mac[i, j]:.2f}", ha="center", va="center", fontsize=7,
-                    color="white" if mac[i, j] > 0.6 else "black")
+                    color=colour, style="italic" if grey[i, j] else "normal")
         for i, j in highlight:
             ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="red"))
         ax.set_xticks(range(n), col_labels, rotation=90, fontsize=7)
         ax.set_yticks(range(p), row_labels, fontsize=8)
-        ax.set_xlabel("FE mode")
+        ax.set_xlabel("FE mode" + (f"  ({muted_note})" if grey.any() else ""))
         ax.set_ylabel("lumped mode")
         ax.set_title(title)
         fig.colorbar(im, ax=ax, fraction=0.04)
@@ -90,6 +111,11 @@ def frequency_chart(
         Extra series (published values), drawn as hollow markers.
     labels : sequence of str
         Names of the lumped modes for the x axis.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     plt = _pyplot()
     p = len(comparison.lumped_frequencies_hz)

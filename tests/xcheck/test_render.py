@@ -166,3 +166,20 @@ def test_vtu_has_every_mode_as_point_data(modes, tmp_path):
         np.testing.assert_allclose(mesh.point_data[name], modes.displacements[k])
         np.testing.assert_allclose(mesh.point_data[name + "_rotation"], modes.rotations[k])
     assert export.field_name(modes, 0) == "mode_03_8.420Hz"
+
+
+def test_heatmap_greys_out_muted_columns(tmp_path):
+    # A structural mode can have MAC 1 on the 6-vectors; its column is drawn grey, so the
+    # dark-blue area shrinks by that column's cells (here 6 of the 12 cells at MAC 1).
+    m = np.zeros((6, 7))
+    m[np.arange(6), np.arange(6)] = 1.0
+    m[:, 6] = 1.0
+
+    def dark_blue(path) -> int:
+        img = _pixels(path).astype(int)
+        return int(np.sum((img[..., 2] > 80) & (img[..., 0] < 40)))
+
+    kw = dict(row_labels=list("abcdef"), col_labels=list("1234567"))
+    plain = dark_blue(plots.mac_heatmap(m, tmp_path / "a.png", **kw))
+    muted = dark_blue(plots.mac_heatmap(m, tmp_path / "b.png", muted=[6], **kw))
+    assert muted == pytest.approx(plain / 2, rel=0.15)
