@@ -365,13 +365,9 @@ def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, P
                                         row_labels=lumped_names, col_labels=fe_names,
                                         highlight=pairs, title=title,
                                         muted=np.flatnonzero(~eligible), muted_note=note)
-    from cabdyn.report import THESIS_FE_HZ, THESIS_LUMPED_HZ, thesis_match
+    from cabdyn.thesis import thesis_reference
 
-    reference = None
-    if thesis:  # each lumped mode beside the thesis mode of the same motion
-        k = thesis_match(result)
-        reference = {"thesis lumped": np.asarray(THESIS_LUMPED_HZ)[k],
-                     "thesis FE": np.asarray(THESIS_FE_HZ)[k]}
+    reference = thesis_reference(result) if thesis else None
     charts["frequencies"] = plots.frequency_chart(
         c, stage / "frequencies.png", reference=reference,
         labels=list(result.lumped_modes.dominant))
