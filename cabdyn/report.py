@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import base64
 import html
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -38,8 +38,8 @@ __all__ = [
     "THESIS_CENTROID_M", "THESIS_FE_HZ", "THESIS_LUMPED_HZ", "THESIS_MASS_KG",
     "THESIS_MOTIONS", "THESIS_SHAPES", "Block", "build_blocks", "comparison_section",
     "fe_modes_section", "heading", "image", "limit_section", "lumped_section",
-    "mass_section", "match_to_thesis", "paragraph", "table", "thesis_match",
-    "thesis_reference", "to_html", "to_markdown", "write_reports",
+    "mass_section", "match_to_thesis", "paragraph", "table", "thesis_differences",
+    "thesis_match", "thesis_reference", "to_html", "to_markdown", "write_reports",
 ]
 
 @dataclass(frozen=True)
@@ -173,7 +173,7 @@ def limit_section(result: CrossCheck, limit: CrossCheck) -> list[Block]:
         f_flex = c.fe_frequencies_hz[q.fe] if q is not None else float("nan")
         rows.append((str(p.lumped + 1), result.lumped_modes.dominant[p.lumped],
                      _f(cl.lumped_frequencies_hz[p.lumped], 3), _f(f_limit, 3),
-                     _f(p.frequency_error_pct, 3), _f(p.mac, 4), _f(f_flex, 3),
+                     _f(p.frequency_error_pct, 4), _f(p.mac, 4), _f(f_flex, 3),
                      _f(100 * (f_flex - f_limit) / f_limit, 1)))
     return [heading("Stiff-cab limit"),
             paragraph(f"The same FE model with every Young's and shear modulus multiplied by "
@@ -186,14 +186,49 @@ def limit_section(result: CrossCheck, limit: CrossCheck) -> list[Block]:
                    "error [%]", "MAC", "FE, as modelled [Hz]", "flexibility [%]"), rows)]
 
 
+def thesis_differences(result: CrossCheck) -> list[Block]:
+    """What differs from the thesis, in numbers computed from ``result``."""
+    m, c = result.mass, result.comparison
+    k = thesis_match(result)
+    thesis_fe = THESIS_MASS_KG["thesis FE (Table 3.3)"]
+    centroid = np.asarray(THESIS_CENTROID_M["thesis FE (Table 3.3)"])
+    lumped_dev = 100 * (c.lumped_frequencies_hz / np.asarray(THESIS_LUMPED_HZ)[k] - 1)
+    ours = np.array([p.frequency_error_pct for p in c.pairs])
+    tl, tf = np.asarray(THESIS_LUMPED_HZ), np.asarray(THESIS_FE_HZ)
+    theirs = 100 * (tf / tl - 1)
+    J = np.diag(m.inertia_kgm2)
+    worst = int(np.argmax(np.abs(lumped_dev)))
+    text = [
+        f"Mass {_f(100 * (m.mass_kg / thesis_fe - 1), 2)} % and centroid "
+        f"{_f(1000 * float(np.linalg.norm(m.centroid_m - centroid)), 1)} mm from the "
+        f"thesis's FE values (Table 3.3), which the model was built to match.",
+        f"The thesis prints no inertia tensor; this model's (Jxx, Jyy, Jzz = "
+        f"{', '.join(_f(v, 1) for v in J)} kg m^2) comes from its assumed geometry and "
+        f"gauges, so the lumped frequencies differ from Table 4.1 by "
+        f"{_f(lumped_dev.min(), 1)} to {_f(lumped_dev.max(), 1)} % (rows matched by mode "
+        f"shape), most in {result.lumped_modes.dominant[worst]} "
+        f"({_f(lumped_dev[worst], 1)} %).",
+    ]
+    if ours.size:
+        text.append(
+            f"Cab flexibility changes the paired mount frequencies by {_f(ours.min(), 1)} to "
+            f"{_f(ours.max(), 1)} % here and by {_f(theirs.min(), 1)} to "
+            f"{_f(theirs.max(), 1)} % in the thesis. How much each mode drops depends on "
+            f"the stiffness near the mounts (brackets, joints, floor), which the thesis "
+            f"does not print; its FE model was also condensed to 10 master DOF. The "
+            f"discussion is in docs/br400-results.md.")
+    return [heading("Differences from the thesis"), paragraph(" ".join(text))]
+
+
 def fe_modes_section(result: CrossCheck) -> list[Block]:
     """Every computed FE mode: frequency, rigid fraction, label, role."""
     c = result.comparison
     partner = {p.fe: p.lumped for p in c.pairs}
+    unpaired = set(c.unpaired_rigid.tolist())
     rows = []
     for j, f in enumerate(c.fe_frequencies_hz):
         role = (f"paired with lumped {partner[j] + 1}" if j in partner
-                else "structural" if c.rigid_fraction[j] <= c.threshold else "rigid, unpaired")
+                else "rigid, unpaired" if j in unpaired else "structural")
         rows.append((str(j + 1), _f(f, 3), _f(c.rigid_fraction[j], 3),
                      _f(100 * result.strain_share[j], 1), result.fe_labels[j], role))
     structural = [str(j + 1) for j in c.structural]
@@ -205,8 +240,29 @@ def fe_modes_section(result: CrossCheck) -> list[Block]:
 
 
 def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[Path],
-                 thesis: bool, limit: CrossCheck | None = None) -> list[Block]:
-    """The report's content."""
+                 thesis: bool, limit: CrossCheck | None = None,
+                 captions: Mapping[Path, str] | None = None) -> list[Block]:
+    """The report's content.
+
+    Parameters
+    ----------
+    result : CrossCheck
+    charts : dict of str to Path
+        Chart files by key (``"mac"``, ``"frequencies"``, ...), relative to the report.
+    images : sequence of Path
+        Mode images relative to the report; the ``*_sheet.png`` ones are shown.
+    thesis : bool
+        Set the thesis's values beside the computed ones.
+    limit : CrossCheck, optional
+        The stiff-cab limit.
+    captions : mapping of Path to str, optional
+        Caption of an image (default: its file name).
+
+    Returns
+    -------
+    list of Block
+    """
+    captions = captions or {}
     name = Path(str(result.model.source or result.model.mesh.source)).name
     blocks = [heading(f"Cab cross-check: {name}"),
               paragraph(f"{result.model.n_nodes} nodes, {result.system.ndof} DOF; "
@@ -217,6 +273,8 @@ def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[P
     blocks += comparison_section(result, thesis)
     if limit is not None:
         blocks += limit_section(result, limit)
+    if thesis:
+        blocks += thesis_differences(result)
     for key, caption in (("frequencies", "Paired frequencies"), ("mac", "MAC (lumped x FE)"),
                          ("weighted_mac", "Mass-weighted MAC"),
                          ("energy_share", "Energy share of the lumped modes in the FE modes")):
@@ -226,7 +284,8 @@ def build_blocks(result: CrossCheck, charts: dict[str, Path], images: Sequence[P
     sheets = [p for p in images if p.name.endswith("_sheet.png")]
     if sheets:
         blocks.append(heading("Mode shapes"))
-        blocks += [image(p, p.stem.replace("_sheet", "").replace("_", " ")) for p in sheets]
+        blocks += [image(p, captions.get(p, p.stem.replace("_sheet", "").replace("_", " ")))
+                   for p in sheets]
     blocks += [image(p, "The lumped modes drawn as rigid motions of the cab (isometric)")
                for p in images if p.name == "lumped_modes_iso.png"]
     blocks.append(paragraph("ParaView: paraview/modes.xdmf (one time step per mode, time = "
@@ -290,9 +349,18 @@ def to_html(blocks: Sequence[Block], root: Path) -> str:
 
 def write_reports(result: CrossCheck, root: Path, *, charts: dict[str, Path],
                   images: Sequence[Path], thesis: bool = False,
-                  limit: CrossCheck | None = None) -> tuple[Path, Path]:
-    """Write ``report.html`` and ``report.md`` into ``root`` (images already there)."""
-    blocks = build_blocks(result, charts, images, thesis, limit)
+                  limit: CrossCheck | None = None,
+                  captions: Mapping[Path, str] | None = None) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.md`` into ``root`` (images already there).
+
+    Parameters are those of :func:`build_blocks`.
+
+    Returns
+    -------
+    (Path, Path)
+        The HTML and Markdown files.
+    """
+    blocks = build_blocks(result, charts, images, thesis, limit, captions)
     md = root / "report.md"
     md.write_text(to_markdown(blocks))
     page = root / "report.html"

@@ -32,6 +32,7 @@ def test_write_outputs_produces_the_report_set(box_model, tmp_path):
     assert ".png\"" not in page
     md = (out / "report.md").read_text()
     assert "![MAC (lumped x FE)](mac.png)" in md
+    assert "## Differences from the thesis" in md
     # The thesis columns of Tables 3.3, 4.1 and 4.4 appear with the published values.
     for value in ("623.18", "719.00", "8.32", "26.62", "7.00", "20.17"):
         assert value in md
@@ -51,6 +52,7 @@ def test_report_tables_carry_the_computed_numbers(box_model):
     assert f"{p.frequency_error_pct:.1f}" in md
     assert f"{result.mass.mass_kg:.2f}" in md
     assert "623.18" not in md  # no thesis values for a model that is not the BR-400
+    assert "Differences from the thesis" not in md
 
 
 def test_failed_run_leaves_nothing_behind(box_model, tmp_path, monkeypatch):
@@ -134,3 +136,17 @@ def test_mode_search_doubles_until_every_lumped_mode_is_paired(make_box, monkeyp
     assert len(c.pairs) == 6
     assert max(p.fe for p in c.pairs) >= 16
     assert min(p.mac for p in c.pairs) > 0.9
+
+
+def test_thesis_differences_are_computed_from_the_result(box_model):
+    # The paragraph quotes this model's numbers: mass offset from 623.18 kg (thesis
+    # Table 3.3) and the range of the paired frequency errors.
+    result = _analysed(box_model)
+    text = report.to_markdown(report.thesis_differences(result))
+    offset = 100 * (result.mass.mass_kg / 623.18 - 1)
+    assert f"Mass {offset:.2f} %" in text
+    errors = [p.frequency_error_pct for p in result.comparison.pairs]
+    assert f"by {min(errors):.1f} to {max(errors):.1f} % here" in text
+    # Thesis Tables 4.3/4.4 against 4.1: 100 (7.00 / 8.32 - 1) = -15.9 ... 12.20 / 15.02: -18.8,
+    # 20.17 / 26.62: -24.2 (lowest), 2.50 / 2.50: 0.0 (highest).
+    assert "by -24.2 to 0.0 % in the thesis" in text
