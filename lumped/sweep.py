@@ -7,8 +7,12 @@ here).
 
 All variants with the same numbers of mounts and inputs are evaluated at once: their
 matrices are assembled as ``(n_var, 6, 6)`` stacks (:func:`lumped.assembly.assemble_batch`)
-and the transmissibility solved as ``(n_var, n_f, 6, 6)`` batches of at most
-:data:`PAIRS_PER_BATCH` frequency-variant pairs.
+and their output spectra evaluated in batches of at most :data:`PAIRS_PER_BATCH`
+frequency-variant pairs by :func:`lumped.modal_frf.response_psd`: from the poles and
+residues of each variant (one 12x12 eigenproblem instead of one complex 6x6 solve per
+frequency) where that is exact to round-off, by the batched solve
+:func:`lumped.frf.transmissibility` otherwise (hysteretic damping, defective modes, a
+free direction).
 """
 
 from __future__ import annotations
@@ -22,13 +26,13 @@ from cabdyn.errors import ModelError
 from cabdyn.progress import Progress, no_progress
 from lumped.assembly import assemble_batch, base_matrices_batch
 from lumped.excitation import input_spectral_matrix
-from lumped.frf import location_transform, transmissibility
+from lumped.frf import location_transform
 from lumped.iso2631 import vibration_total_value, weighted_rms
+from lumped.modal_frf import response_psd
 from lumped.model import LumpedModel
 from lumped.random import (
     axis_weightings,
     mount_longitudinal,
-    output_psd,
     require_excitation,
     spectral_statistics,
 )
@@ -182,12 +186,11 @@ def _evaluate(chosen: list[LumpedModel], assignments: list[dict[str, float]],
     _check_finite(K, C, H, assignments)
     Kp, Cp, Hp = base_matrices_batch(chosen, [v.excitation.base_inputs for v in chosen])
     S = _input_spectra(chosen)
-    Hc = transmissibility(M, K, C, H, Kp, Cp, Hp, f)            # (n, n_f, 6, m)
+    P = None
     if location != "centroid":
         arms = np.array([v.point(location).position - v.body.centroid for v in chosen])
         P = location_transform(arms, np.zeros(3))               # (n, 6, 6)
-        Hc = np.einsum("nij,nfjm->nfim", P, Hc)
-    psd = output_psd(Hc, S)                                      # (n, n_f, 6)
+    psd = response_psd(M, K, C, H, Kp, Cp, Hp, S, f, outputs=P).psd   # (n, n_f, 6)
     rms, peak, msp = spectral_statistics(f, psd)
     out["nat"][idx] = natural_frequencies(M, K)
     out["rms"][idx], out["peak"][idx], out["msp"][idx] = rms, peak, msp
