@@ -1,10 +1,10 @@
 """The whole cross-check run: FE model -> mass properties -> lumped model ->
 modes of both -> correlation -> images, ParaView files and report.
 
-:func:`analyse` computes (no files); :func:`write_outputs` writes every file
-of a run into a directory, all or nothing (:func:`cabdyn.outputs.staged_directory`);
-:func:`run` does both.  Progress goes to an optional ``progress(done, total,
-label)`` callback.
+:func:`analyse` computes (no files); :func:`write_outputs` (from
+:mod:`cabdyn.runfiles`) writes every file of a run into a directory, all or
+nothing (:func:`cabdyn.outputs.staged_directory`); :func:`run` does both.
+Progress goes to an optional ``progress(done, total, label)`` callback.
 """
 
 from __future__ import annotations
@@ -23,9 +23,16 @@ from cabdyn.fe_to_lumped import (
     structure_stiffness,
     structure_strain_share,
 )
-from cabdyn.outputs import dump_json, staged_directory
 from cabdyn.progress import Progress, no_progress
 from cabdyn.render import ModeSet
+from cabdyn.runfiles import (  # the output half, re-exported: pipeline is the entry point
+    MAX_HEATMAP_COLUMNS,
+    RunResult,
+    heatmap_columns,
+    write_files,
+    write_outputs,
+)
+from cabdyn.runfiles import STEPS as _STEPS
 from cabdyn.schema import load_toml
 from fem.analysis import FEModes, modal_analysis
 from fem.loader import load_fe_model
@@ -35,6 +42,13 @@ from fem.rigid import rigid_body_vectors
 from fem.system import FESystem, build_system
 from lumped.model import LumpedModel
 from lumped.modes import Modes, dominant_labels, energy_distribution, undamped_modes
+
+__all__ = [
+    "BAND", "DEFAULT_FE_MODES", "LIMIT_MODES", "LIMIT_SCALE", "MAX_FE_MODES",
+    "MAX_HEATMAP_COLUMNS", "STRUCTURAL_RENDERED", "CrossCheck", "RunResult", "analyse",
+    "builtin_model_path", "fe_mode_labels", "fe_modes", "heatmap_columns", "load_model", "run",
+    "stiff_limit", "write_files", "write_outputs",
+]
 
 #: FE modes computed at first; doubled until six modes pass the rigid threshold.
 DEFAULT_FE_MODES = 24
@@ -49,7 +63,6 @@ LIMIT_SCALE = 1e5
 LIMIT_MODES = 12
 #: Structural modes rendered in a run besides the paired (mount) modes.
 STRUCTURAL_RENDERED = 2
-_STEPS = 6
 
 
 def builtin_model_path() -> Path:
@@ -266,119 +279,22 @@ def fe_mode_labels(comparison: Comparison, lumped: LumpedModel) -> tuple[str, ..
                  for r, f in zip(rigid, proj.rigid_fraction))
 
 
-@dataclass(frozen=True)
-class RunResult:
-    """Files written by :func:`run` (relative to the output directory)."""
-
-    out: Path
-    files: tuple[Path, ...]
-
-
-def write_outputs(
-    result: CrossCheck,
-    out: str | Path,
-    *,
-    thesis: bool = False,
-    gif: bool = False,
-    render_indices: np.ndarray | None = None,
-    limit: CrossCheck | None = None,
-    progress: Progress = no_progress,
-) -> RunResult:
-    """Write results JSON, charts, mode images, ParaView files and the report.
-
-    Everything is staged and moved into ``out`` only when all files exist.
-
-    Parameters
-    ----------
-    result : CrossCheck
-    out : str or Path
-    thesis : bool
-        Add the thesis's published values (BR-400) to the report.
-    gif : bool
-        Also write an animated GIF per rendered mode.
-    render_indices : (k,) int, optional
-        FE modes to render (default :meth:`CrossCheck.rendered_modes`).
-    limit : CrossCheck, optional
-        The stiff-cab limit (:func:`stiff_limit`), reported beside the result.
-    progress : callable
-    """
-    from cabdyn import export, plots, render, report
-
-    out = Path(out)
-    with staged_directory(out) as stage:
-        data = result.as_dict()
-        if limit is not None:
-            data["stiff_limit"] = limit.comparison.as_dict() | {
-                "stiffness_scale": limit.stiffness_scale}
-        (stage / "results.json").write_text(dump_json(data) + "\n")
-        charts = _charts(result, stage, plots, thesis)
-        progress(4, _STEPS, "rendering mode shapes")
-        idx = result.rendered_modes() if render_indices is None else render_indices
-        images = render.render_modes(result.mode_set(idx), stage / "modes", gif=gif,
-                                     progress=progress)
-        images.append(render.render_overview(result.lumped_mode_set(),
-                                             stage / "modes" / "lumped_modes_iso.png"))
-        progress(5, _STEPS, "ParaView files and report")
-        (stage / "paraview").mkdir()
-        every = result.mode_set()
-        export.write_xdmf(every, stage / "paraview" / "modes.xdmf")
-        export.write_vtu(every, stage / "paraview" / "modes.vtu")
-        report.write_reports(result, stage, charts=charts,
-                             images=[p.relative_to(stage) for p in images], thesis=thesis,
-                             limit=limit)
-        files = tuple(sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file()))
-        progress(_STEPS, _STEPS, "done")
-    return RunResult(out, files)
-
-
-#: Largest number of FE modes shown as columns of the heat maps.
-MAX_HEATMAP_COLUMNS = 40
-
-
-def heatmap_columns(comparison: Comparison) -> int:
-    """FE modes shown in the heat maps: up to 1.5 times the highest paired or lumped
-    frequency (at least every paired mode), at most :data:`MAX_HEATMAP_COLUMNS`."""
-    c = comparison
-    top = max([c.lumped_frequencies_hz.max()]
-              + [c.fe_frequencies_hz[p.fe] for p in c.pairs])
-    n = int(np.searchsorted(c.fe_frequencies_hz, 1.5 * top, side="right"))
-    last_pair = max((p.fe for p in c.pairs), default=0) + 1
-    return max(min(n, MAX_HEATMAP_COLUMNS), last_pair, 1)
-
-
-def _charts(result: CrossCheck, stage: Path, plots, thesis: bool) -> dict[str, Path]:
-    c = result.comparison
-    n = heatmap_columns(c)
-    eligible = c.rigid_fraction[:n] > c.threshold
-    fe_names = [f"{j + 1}" + ("" if ok else "s") for j, ok in enumerate(eligible)]
-    note = f"s, grey: structural, rigid fraction <= {c.threshold:g}"
-    lumped_names = [f"{i + 1} {d}" for i, d in enumerate(result.lumped_modes.dominant)]
-    pairs = [(p.lumped, p.fe) for p in c.pairs]
-    charts = {}
-    for key, matrix, title in (
-        ("mac", c.mac, "MAC (lumped x FE)"),
-        ("weighted_mac", c.weighted_mac, "Mass-weighted MAC (lumped x FE)"),
-        ("energy_share", c.energy_share, "Share of the lumped mode's kinetic energy in each "
-                                         "FE mode"),
-    ):
-        charts[key] = plots.mac_heatmap(matrix[:, :n], stage / f"{key}.png",
-                                        row_labels=lumped_names, col_labels=fe_names,
-                                        highlight=pairs, title=title,
-                                        muted=np.flatnonzero(~eligible), muted_note=note)
-    from cabdyn.thesis import thesis_reference
-
-    reference = thesis_reference(result) if thesis else None
-    charts["frequencies"] = plots.frequency_chart(
-        c, stage / "frequencies.png", reference=reference,
-        labels=list(result.lumped_modes.dominant))
-    return {k: v.relative_to(stage) for k, v in charts.items()}
-
-
 def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     """The same cross-check with the cab ``scale`` times stiffer (the rigid-cab limit).
 
     Only the lowest modes are needed: the mount modes come first once the cab's
     own modes have moved up by ``sqrt(scale)``.
+
+    Parameters
+    ----------
+    result : CrossCheck
+        The cross-check of the model as built.
+    scale : float
+        Factor on every Young's and shear modulus.
+
+    Returns
+    -------
+    CrossCheck
     """
     return analyse(result.model, stiffness_scale=scale, count=LIMIT_MODES,
                    threshold=result.comparison.threshold)
@@ -411,6 +327,16 @@ def run(
     thesis : bool or None
         Thesis values in the report; default: only for the built-in cab.
     progress : callable
+
+    Returns
+    -------
+    (CrossCheck, RunResult)
+
+    Raises
+    ------
+    ModelError
+        A bad model file, or an output path that is a file or cannot be created
+        (found after the analysis).
     """
     builtin = source is None
     path = builtin_model_path() if builtin else Path(source)

@@ -141,3 +141,53 @@ def frequency_chart(
         return _save(fig, path)
     finally:
         plt.close(fig)
+
+
+def cross_check_charts(
+    comparison: Comparison,
+    folder: Path,
+    *,
+    lumped_labels: Sequence[str],
+    columns: int,
+    reference: dict[str, Sequence[float]] | None = None,
+) -> dict[str, Path]:
+    """The charts of a run: MAC, weighted MAC and energy-share heat maps, frequency chart.
+
+    Parameters
+    ----------
+    comparison : Comparison
+    folder : Path
+        Directory the PNGs are written to.
+    lumped_labels : sequence of str
+        Dominant motion of each lumped mode.
+    columns : int
+        FE modes shown in the heat maps (the first ``columns``).
+    reference : dict of name to 6 frequencies [Hz], optional
+        Published values for the frequency chart, per lumped mode.
+
+    Returns
+    -------
+    dict of str to Path
+        ``"mac"``, ``"weighted_mac"``, ``"energy_share"``, ``"frequencies"``: file
+        names relative to ``folder``.
+    """
+    c = comparison
+    eligible = c.rigid_fraction[:columns] > c.threshold
+    fe_names = [f"{j + 1}" + ("" if ok else "s") for j, ok in enumerate(eligible)]
+    lumped_names = [f"{i + 1} {d}" for i, d in enumerate(lumped_labels)]
+    pairs = [(p.lumped, p.fe) for p in c.pairs]
+    note = f"s, grey: structural, rigid fraction <= {c.threshold:g}"
+    charts = {}
+    for key, matrix, title in (
+        ("mac", c.mac, "MAC (lumped x FE)"),
+        ("weighted_mac", c.weighted_mac, "Mass-weighted MAC (lumped x FE)"),
+        ("energy_share", c.energy_share, "Share of the lumped mode's kinetic energy in each "
+                                         "FE mode"),
+    ):
+        charts[key] = mac_heatmap(matrix[:, :columns], folder / f"{key}.png",
+                                  row_labels=lumped_names, col_labels=fe_names,
+                                  highlight=pairs, title=title,
+                                  muted=np.flatnonzero(~eligible), muted_note=note)
+    charts["frequencies"] = frequency_chart(c, folder / "frequencies.png", reference=reference,
+                                            labels=list(lumped_labels))
+    return {k: v.relative_to(folder) for k, v in charts.items()}

@@ -1,0 +1,136 @@
+"""The files of a cross-check run: results JSON, charts, mode images, ParaView
+files and the report, written all or nothing.
+
+:func:`write_outputs` stages every file and moves them into the output
+directory only when all exist (:func:`cabdyn.outputs.staged_directory`);
+:func:`write_files` writes them into a directory already staged by the caller
+(:func:`cabdyn.pipeline.run` stages before it analyses, so that a bad output
+path fails first).  The heavy modules (matplotlib, pyvista) load lazily.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cabdyn.crosscheck import Comparison
+from cabdyn.outputs import dump_json, staged_directory
+from cabdyn.progress import Progress, no_progress
+
+if TYPE_CHECKING:
+    from cabdyn.pipeline import CrossCheck
+
+#: Steps of a run reported to the progress callback (analysis 0-3, files 4-6).
+STEPS = 6
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Files written by a run (relative to the output directory ``out``)."""
+
+    out: Path
+    files: tuple[Path, ...]
+
+
+def write_outputs(
+    result: CrossCheck,
+    out: str | Path,
+    *,
+    thesis: bool = False,
+    gif: bool = False,
+    render_indices: np.ndarray | None = None,
+    limit: CrossCheck | None = None,
+    progress: Progress = no_progress,
+) -> RunResult:
+    """Write results JSON, charts, mode images, ParaView files and the report.
+
+    Everything is staged and moved into ``out`` only when all files exist.
+
+    Parameters
+    ----------
+    result : CrossCheck
+    out : str or Path
+    thesis : bool
+        Add the thesis's published values (BR-400) to the report.
+    gif : bool
+        Also write an animated GIF per rendered mode.
+    render_indices : (k,) int, optional
+        FE modes to render (default :meth:`CrossCheck.rendered_modes`).
+    limit : CrossCheck, optional
+        The stiff-cab limit (:func:`cabdyn.pipeline.stiff_limit`), reported beside the result.
+    progress : callable
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    ModelError
+        ``out`` is a file or cannot be created.
+    """
+    with staged_directory(out) as stage:
+        files = write_files(result, stage, thesis=thesis, gif=gif,
+                            render_indices=render_indices, limit=limit, progress=progress)
+    return RunResult(Path(out), files)
+
+
+def write_files(result: CrossCheck, stage: Path, *, thesis: bool = False, gif: bool = False,
+                render_indices: np.ndarray | None = None, limit: CrossCheck | None = None,
+                progress: Progress = no_progress) -> tuple[Path, ...]:
+    """Write every file of a run into ``stage``, a directory staged by the caller.
+
+    Parameters are those of :func:`write_outputs`.
+
+    Returns
+    -------
+    tuple of Path
+        The files written, relative to ``stage``, sorted.
+    """
+    from cabdyn import export, plots, render, report
+
+    data = result.as_dict()
+    if limit is not None:
+        data["stiff_limit"] = limit.comparison.as_dict() | {
+            "stiffness_scale": limit.stiffness_scale}
+    (stage / "results.json").write_text(dump_json(data) + "\n")
+    c = result.comparison
+    reference = report.thesis_reference(result) if thesis else None
+    charts = plots.cross_check_charts(c, stage, lumped_labels=result.lumped_modes.dominant,
+                                      columns=heatmap_columns(c), reference=reference)
+    progress(4, STEPS, "rendering mode shapes")
+    idx = result.rendered_modes() if render_indices is None else np.asarray(render_indices)
+    shown = result.mode_set(idx)
+    images = render.render_modes(shown, stage / "modes", gif=gif, progress=progress)
+    images.append(render.render_overview(result.lumped_mode_set(),
+                                         stage / "modes" / "lumped_modes_iso.png"))
+    captions = {Path("modes") / f"{shown.stem(i)}_sheet.png": shown.title(i)
+                for i in range(shown.count)}
+    progress(5, STEPS, "ParaView files and report")
+    (stage / "paraview").mkdir()
+    every = result.mode_set()
+    export.write_xdmf(every, stage / "paraview" / "modes.xdmf")
+    export.write_vtu(every, stage / "paraview" / "modes.vtu")
+    report.write_reports(result, stage, charts=charts,
+                         images=[p.relative_to(stage) for p in images], thesis=thesis,
+                         limit=limit, captions=captions)
+    progress(STEPS, STEPS, "done")
+    return tuple(sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file()))
+
+
+#: Largest number of FE modes shown as columns of the heat maps.
+MAX_HEATMAP_COLUMNS = 40
+
+
+def heatmap_columns(comparison: Comparison) -> int:
+    """FE modes shown in the heat maps: up to 1.5 times the highest paired or lumped
+    frequency (at least every paired mode), at most :data:`MAX_HEATMAP_COLUMNS`."""
+    c = comparison
+    top = max([c.lumped_frequencies_hz.max()]
+              + [c.fe_frequencies_hz[p.fe] for p in c.pairs])
+    n = int(np.searchsorted(c.fe_frequencies_hz, 1.5 * top, side="right"))
+    last_pair = max((p.fe for p in c.pairs), default=0) + 1
+    return max(min(n, MAX_HEATMAP_COLUMNS), last_pair, 1)
