@@ -143,15 +143,18 @@ def run_render(args: argparse.Namespace) -> int:
     from cabdyn.outputs import staged_directory
     from cabdyn.render import render_modes
 
-    progress = step_progress()
-    result = _analyse(args, progress)
-    n_fe = len(result.fe_modes.frequencies_hz)
-    if args.modes is None:
-        idx = result.rendered_modes()
-    else:
-        idx = np.arange(min(args.modes, n_fe))
     out = Path(args.out)
-    with staged_directory(out) as stage:
+    progress = step_progress()
+    with staged_directory(out) as stage:  # a bad output path fails before the analysis
+        result = _analyse(args, progress)
+        n_fe = len(result.fe_modes.frequencies_hz)
+        if args.modes is None:
+            idx = result.rendered_modes()
+        else:
+            if args.modes > n_fe:
+                print(f"cabdyn render: note: {args.modes} modes asked for, {n_fe} FE modes "
+                      f"computed; rendering {n_fe}", file=sys.stderr)
+            idx = np.arange(min(args.modes, n_fe))
         files = render_modes(result.mode_set(idx), stage, gif=args.gif, progress=progress)
         names = [p.relative_to(stage) for p in files]
     for name in names:

@@ -23,6 +23,7 @@ from cabdyn.fe_to_lumped import (
     structure_stiffness,
     structure_strain_share,
 )
+from cabdyn.outputs import staged_directory
 from cabdyn.progress import Progress, no_progress
 from cabdyn.render import ModeSet
 from cabdyn.runfiles import (  # the output half, re-exported: pipeline is the entry point
@@ -312,6 +313,9 @@ def run(
 ) -> tuple[CrossCheck, RunResult]:
     """The whole pipeline on ``source`` (the built-in BR-400 cab when ``None``).
 
+    The output directory is checked before the analysis starts, and nothing is
+    written to it unless every step succeeds.
+
     Parameters
     ----------
     source : path or None
@@ -335,16 +339,16 @@ def run(
     Raises
     ------
     ModelError
-        A bad model file, or an output path that is a file or cannot be created
-        (found after the analysis).
+        A bad model file, or an output path that is a file or cannot be created.
     """
     builtin = source is None
     path = builtin_model_path() if builtin else Path(source)
-    result = analyse(path, stiffness_scale=stiffness_scale, progress=progress)
-    limit = None
-    if limit_scale and stiffness_scale == 1.0:
-        progress(3, _STEPS, f"stiff-cab limit (E x {limit_scale:g})")
-        limit = stiff_limit(result, limit_scale)
-    files = write_outputs(result, out, thesis=builtin if thesis is None else thesis, gif=gif,
-                          limit=limit, progress=progress)
-    return result, files
+    with staged_directory(out) as stage:
+        result = analyse(path, stiffness_scale=stiffness_scale, progress=progress)
+        limit = None
+        if limit_scale and stiffness_scale == 1.0:
+            progress(3, _STEPS, f"stiff-cab limit (E x {limit_scale:g})")
+            limit = stiff_limit(result, limit_scale)
+        files = write_files(result, stage, thesis=builtin if thesis is None else thesis,
+                             gif=gif, render_indices=None, limit=limit, progress=progress)
+    return result, RunResult(Path(out), files)

@@ -131,6 +131,50 @@ def test_threshold_help_states_the_default_in_use(capsys):
     assert f"(default {RIGID_THRESHOLD:g})" in help_text
 
 
+def test_a_lumped_model_file_is_named_as_such(capsys):
+    from lumped.loader import builtin_model_path
+
+    assert main(["compare", str(builtin_model_path()), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "this is a lumped model file" in err and "cabdyn lumped modes" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "abc", "2.5"])
+def test_bad_modes_value_exits_2(box_model, tmp_path, value, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["render", str(box_model), "--out", str(tmp_path / "o"), "--modes", value])
+    assert exc.value.code == 2
+    assert "--modes" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("command", ["render", "run"])
+def test_output_path_that_is_a_file_fails_before_the_analysis(box_model, tmp_path, capsys,
+                                                              command):
+    out = tmp_path / "taken"
+    out.write_text("not a directory")
+    assert main([command, str(box_model), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{out}: output path exists and is not a directory" in err
+    assert "FE modes" not in err  # no modal analysis was started
+    assert out.read_text() == "not a directory"
+
+
+def test_render_more_modes_than_computed_says_so(box_model, tmp_path, capsys, monkeypatch):
+    asked = {}
+
+    def fake(modes, folder, **kwargs):  # the count is what matters here, not the pixels
+        asked["count"] = modes.count
+        return []
+
+    monkeypatch.setattr(render, "render_modes", fake)
+    assert main(["render", str(box_model), "--out", str(tmp_path / "o"), "--modes", "999"]) == 0
+    err = capsys.readouterr().err
+    assert f"999 modes asked for, {asked['count']} FE modes computed" in err
+    assert asked["count"] < 999
+
+
 def test_step_progress_shows_every_step_label(capsys):
     # Steps reported within the throttle interval must all appear; repeats of one
     # label (a per-mode loop) are throttled.
@@ -144,12 +188,3 @@ def test_step_progress_shows_every_step_label(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert [line.split()[0] for line in lines[:3]] == ["reading", "lumped", "FE"]
     assert 1 <= sum("rendering" in line for line in lines) < 50
-
-
-def test_a_lumped_model_file_is_named_as_such(capsys):
-    from lumped.loader import builtin_model_path
-
-    assert main(["compare", str(builtin_model_path()), "--json"]) == 2
-    err = capsys.readouterr().err
-    assert "this is a lumped model file" in err and "cabdyn lumped modes" in err
-    assert "Traceback" not in err
