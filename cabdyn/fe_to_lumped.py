@@ -89,6 +89,10 @@ def scale_stiffness(model: FEModel, factor: float) -> FEModel:
     factor : float
         Positive scale of the moduli (``1e5`` for the stiff-cab limit).
 
+    Returns
+    -------
+    FEModel
+
     Raises
     ------
     ModelError
@@ -114,6 +118,12 @@ def structure_stiffness(model: FEModel, system: FESystem | None = None) -> sp.cs
     scaled together (the Timoshenko shear parameter ``E I / (G A L^2)`` stays
     the same), and the mounts do not depend on them, so
     ``K(2 E) - K(E)`` is exactly the structural part.
+
+    Parameters
+    ----------
+    model : FEModel
+    system : FESystem, optional
+        The assembled matrices of ``model`` (built when omitted).
 
     Returns
     -------

@@ -169,10 +169,16 @@ class CrossCheck:
                        kind="Lumped mode")
 
     def rendered_modes(self, structural: int = STRUCTURAL_RENDERED) -> np.ndarray:
-        """FE modes shown in a run: the paired ones and the first ``structural`` others."""
-        paired = self.comparison.paired_fe
-        others = np.setdiff1d(self.comparison.structural, paired)[:structural]
-        return np.unique(np.concatenate([paired, others])).astype(int)
+        """FE modes shown in a run: the paired ones and the first ``structural`` structural
+        ones (structural modes are never paired), ascending.
+
+        Returns
+        -------
+        (k,) int
+            0-based FE mode indices.
+        """
+        c = self.comparison
+        return np.unique(np.concatenate([c.paired_fe, c.structural[:structural]])).astype(int)
 
     def as_dict(self) -> dict:
         """Plain data for JSON: mass properties, both mode sets and the correlation."""
@@ -261,6 +267,23 @@ def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
     of ``diag K / diag M``, which grows with a stiffened cab; modes are
     accepted unless a mesh part floats or a frequency is below the model's own
     ``[modes] zero_tolerance_hz``.
+
+    Parameters
+    ----------
+    model : FEModel
+    system : FESystem
+        The assembled matrices of ``model``.
+    count : int
+        Number of modes (lowest first).
+
+    Returns
+    -------
+    FEModes
+
+    Raises
+    ------
+    ModelError
+        A mechanism: a floating mesh part or a mode below the zero tolerance.
     """
     fe = modal_analysis(model, count, system=system, strict=False)
     if fe.mechanism is not None and (
@@ -272,7 +295,21 @@ def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
 
 
 def fe_mode_labels(comparison: Comparison, lumped: LumpedModel) -> tuple[str, ...]:
-    """Dominant rigid motion of each FE mode (as for lumped modes), else ``"structural"``."""
+    """Dominant rigid motion of each FE mode (as for lumped modes), else ``"structural"``.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        Its projection's ``q`` (6, n) and ``M_r`` give each mode's kinetic-energy
+        distribution over the six rigid DOF.
+    lumped : LumpedModel
+        For the axis labels (lateral, vertical, longitudinal).
+
+    Returns
+    -------
+    tuple of str
+        One label per FE mode; ``"structural"`` at or below the rigid threshold.
+    """
     proj = comparison.projection
     energy = energy_distribution(proj.q, proj.M_r)
     rigid = dominant_labels(np.nan_to_num(energy), lumped.axes)
