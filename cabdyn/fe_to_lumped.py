@@ -133,7 +133,8 @@ def structure_stiffness(model: FEModel, system: FESystem | None = None) -> sp.cs
     return (build_system(scale_stiffness(model, 2.0)).K - system.K).tocsr()
 
 
-def structure_strain_share(K_structure, shapes: np.ndarray, eigenvalues: np.ndarray) -> np.ndarray:
+def structure_strain_share(K_structure: sp.spmatrix | np.ndarray, shapes: np.ndarray,
+                           eigenvalues: np.ndarray) -> np.ndarray:
     """Share of each mode's strain energy stored in the cab structure (not the mounts).
 
     For mass-normalised modes ``phi_i`` with eigenvalues ``omega_i^2``,
