@@ -140,12 +140,12 @@ def run_render(args: argparse.Namespace) -> int:
     """``cabdyn render FILE --out DIR [--modes N] [--gif]``."""
     import numpy as np
 
-    from cabdyn.outputs import staged_directory
     from cabdyn.render import render_modes
+    from cabdyn.runfiles import staged_output
 
     out = Path(args.out)
     progress = step_progress()
-    with staged_directory(out) as stage:  # a bad output path fails before the analysis
+    with staged_output(out) as stage:  # a bad output path fails before the analysis
         result = _analyse(args, progress)
         n_fe = len(result.fe_modes.frequencies_hz)
         if args.modes is None:

@@ -23,13 +23,13 @@ from cabdyn.fe_to_lumped import (
     structure_stiffness,
     structure_strain_share,
 )
-from cabdyn.outputs import staged_directory
 from cabdyn.progress import Progress, no_progress
 from cabdyn.render import ModeSet
 from cabdyn.runfiles import (  # the output half, re-exported: pipeline is the entry point
     MAX_HEATMAP_COLUMNS,
     RunResult,
     heatmap_columns,
+    staged_output,
     write_files,
     write_outputs,
 )
@@ -380,7 +380,7 @@ def run(
     """
     builtin = source is None
     path = builtin_model_path() if builtin else Path(source)
-    with staged_directory(out) as stage:
+    with staged_output(out) as stage:
         result = analyse(path, stiffness_scale=stiffness_scale, progress=progress)
         limit = None
         if limit_scale and stiffness_scale == 1.0:

@@ -10,6 +10,8 @@ path fails first).  The heavy modules (matplotlib, pyvista) load lazily.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,6 +27,34 @@ if TYPE_CHECKING:
 
 #: Steps of a run reported to the progress callback (analysis 0-3, files 4-6).
 STEPS = 6
+
+
+@contextmanager
+def staged_output(out: str | Path) -> Iterator[Path]:
+    """:func:`cabdyn.outputs.staged_directory`, and on failure also remove the parent
+    directories it had to create, so that a failed command leaves no trace.
+
+    Parameters
+    ----------
+    out : str or Path
+        The output directory.
+
+    Yields
+    ------
+    Path
+        The staging directory.
+    """
+    created = [p for p in Path(out).resolve().parents if not p.exists()]  # nearest first
+    try:
+        with staged_directory(out) as stage:
+            yield stage
+    except BaseException:
+        for parent in created:
+            try:
+                parent.rmdir()
+            except OSError:  # not empty or already gone: leave it
+                break
+        raise
 
 
 @dataclass(frozen=True)
@@ -72,7 +102,7 @@ def write_outputs(
     ModelError
         ``out`` is a file or cannot be created.
     """
-    with staged_directory(out) as stage:
+    with staged_output(out) as stage:
         files = write_files(result, stage, thesis=thesis, gif=gif,
                             render_indices=render_indices, limit=limit, progress=progress)
     return RunResult(Path(out), files)

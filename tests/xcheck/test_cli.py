@@ -57,13 +57,13 @@ def test_compare_table_output(box_model, capsys):
 @pytest.mark.parametrize("command", ["compare", "render", "run"])
 def test_missing_file_exits_2_without_traceback(tmp_path, capsys, command):
     argv = [command, str(tmp_path / "none.toml")]
-    if command != "compare":
-        argv += ["--out", str(tmp_path / "out")]
+    if command != "compare":  # an output folder two levels deep: neither level may remain
+        argv += ["--out", str(tmp_path / "new" / "out")]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "none.toml: model file not found" in err
     assert "Traceback" not in err
-    assert not (tmp_path / "out").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_invalid_model_exits_2_naming_the_key(box_model, capsys):
