@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from cabdyn.argtypes import positive_int
+
 DOFS = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -25,22 +27,12 @@ def register(subparsers: Any) -> None:
     p = sub.add_parser("modes", help="natural modes of an FE model",
                        description="Natural frequencies and effective masses of an FE model.")
     p.add_argument("model", metavar="FILE", help="FE model file (TOML)")
-    p.add_argument("--count", type=_positive_int, default=None,
+    p.add_argument("--count", type=positive_int, default=None,
                    help="number of modes (default: [modes] count of the file)")
     p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
     p.add_argument("--allow-mechanisms", action="store_true",
                    help="report unexpected zero modes as a warning instead of an error")
     p.set_defaults(handler=run_modes)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {value}")
-    return value
 
 
 def mass_report(path: str) -> dict[str, Any]:

@@ -71,25 +71,10 @@ def _common(p: argparse.ArgumentParser, threshold: bool = True) -> None:
 
 
 def step_progress() -> Progress:
-    """Progress on stderr: every new step label at once, repeats of a label throttled.
-
-    A plain throttled callback drops the short steps that follow one another
-    within its interval, and with them the label of the long step that comes
-    next (the FE modes).
-    """
+    """Progress on stderr (:func:`cabdyn.progress.stderr_progress`)."""
     from cabdyn.progress import stderr_progress
 
-    eager, throttled = stderr_progress(0.0), stderr_progress()
-    last = [None]
-
-    def report(done: int, total: int, label: str = "") -> None:
-        if label != last[0]:
-            last[0] = label
-            eager(done, total, label)
-        else:
-            throttled(done, total, label)
-
-    return report
+    return stderr_progress()
 
 
 def _analyse(args: argparse.Namespace, progress: Progress) -> CrossCheck:

@@ -14,14 +14,27 @@ Progress = Callable[[int, int, str], None]
 
 
 def stderr_progress(min_interval: float = 0.5) -> Progress:
-    """A progress callback that writes ``label: done/total`` lines to stderr, throttled."""
-    last = [0.0]
+    """A progress callback writing ``label done/total`` lines to stderr.
+
+    A new label is always written at once, so a short step is never hidden
+    behind the throttle and the step that follows it is announced when it
+    starts; repeated reports of the same label are throttled to one line per
+    ``min_interval`` seconds, except the last (``done == total``).
+
+    Parameters
+    ----------
+    min_interval : float [s]
+        Least time between two lines of the same label.
+    """
+    last_time = [0.0]
+    last_label: list[str | None] = [None]
 
     def report(done: int, total: int, label: str = "") -> None:
         now = time.monotonic()
-        if done < total and now - last[0] < min_interval:
+        repeat = label == last_label[0]
+        if repeat and done < total and now - last_time[0] < min_interval:
             return
-        last[0] = now
+        last_time[0], last_label[0] = now, label
         sys.stderr.write(f"  {label} {done}/{total}\n")
         sys.stderr.flush()
 
