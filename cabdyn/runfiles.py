@@ -10,8 +10,7 @@ path fails first).  The heavy modules (matplotlib, pyvista) load lazily.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -29,32 +28,21 @@ if TYPE_CHECKING:
 STEPS = 6
 
 
-@contextmanager
-def staged_output(out: str | Path) -> Iterator[Path]:
-    """:func:`cabdyn.outputs.staged_directory`, and on failure also remove the parent
-    directories it had to create, so that a failed command leaves no trace.
+def staged_output(out: str | Path) -> AbstractContextManager[Path]:
+    """The output directory of a run, staged (:func:`cabdyn.outputs.staged_directory`).
 
     Parameters
     ----------
     out : str or Path
         The output directory.
 
-    Yields
-    ------
-    Path
-        The staging directory.
+    Returns
+    -------
+    context manager yielding Path
+        The staging directory; on failure nothing is left behind, not even the
+        parent directories created for ``out``.
     """
-    created = [p for p in Path(out).resolve().parents if not p.exists()]  # nearest first
-    try:
-        with staged_directory(out) as stage:
-            yield stage
-    except BaseException:
-        for parent in created:
-            try:
-                parent.rmdir()
-            except OSError:  # not empty or already gone: leave it
-                break
-        raise
+    return staged_directory(out)
 
 
 @dataclass(frozen=True)

@@ -48,3 +48,37 @@ def test_json_converts_numpy() -> None:
 def test_json_rejects_nan() -> None:
     with pytest.raises(ValueError):
         dump_json({"a": float("nan")})
+
+
+def test_second_run_retires_the_first_runs_leftovers(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")  # not written by cabdyn: must survive
+    with staged_directory(out) as stage:
+        for name in ("mode_01.png", "mode_09.png", "modes/extra.png"):
+            (stage / name).parent.mkdir(exist_ok=True)
+            (stage / name).write_text("run 1")
+    with staged_directory(out) as stage:
+        (stage / "mode_01.png").write_text("run 2")
+    names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    assert names == [".cabdyn-files", "mode_01.png", "notes.txt"]
+    assert (out / "mode_01.png").read_text() == "run 2"
+
+
+def test_manifest_names_outside_the_directory_are_ignored(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    (out / ".cabdyn-files").write_text(f"../victim.txt\n{victim}\n")
+    with staged_directory(out) as stage:
+        (stage / "a.txt").write_text("a")
+    assert victim.read_text() == "keep"
+
+
+def test_failure_removes_the_parents_it_created(tmp_path: Path) -> None:
+    out = tmp_path / "new" / "deeper" / "out"
+    with pytest.raises(RuntimeError), staged_directory(out) as stage:
+        (stage / "a.txt").write_text("a")
+        raise RuntimeError("analysis failed")
+    assert list(tmp_path.iterdir()) == []

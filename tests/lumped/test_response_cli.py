@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from cabdyn.cli import main
+from cabdyn.outputs import MANIFEST
 
 FLAT_INPUTS = """
 [excitation]
@@ -81,7 +82,7 @@ def test_response_text_and_plots(tmp_path: Path, capsys) -> None:
     assert main(["lumped", "response", "--plot", str(tmp_path / "plots")]) == 0
     text = capsys.readouterr().out
     assert "acceleration response at centroid" in text and "a_v" in text
-    files = sorted(p.name for p in (tmp_path / "plots").iterdir())
+    files = sorted(p.name for p in (tmp_path / "plots").iterdir() if p.name != MANIFEST)
     assert files == ["psd_centroid.png", "psd_driver-seat.png"]
     assert all((tmp_path / "plots" / n).read_bytes()[:4] == b"\x89PNG" for n in files)
 
@@ -167,8 +168,8 @@ def test_plots_of_an_all_zero_response_draw_without_warnings(tmp_path: Path, cap
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert main(["lumped", "response", str(path), "--plot", str(tmp_path / "p")]) == 0
-    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["psd_centroid.png",
-                                                                   "psd_seat.png"]
+    names = sorted(p.name for p in (tmp_path / "p").iterdir() if p.name != MANIFEST)
+    assert names == ["psd_centroid.png", "psd_seat.png"]
 
 
 def test_sweep_table_into_a_missing_directory_exits_2(tmp_path: Path, capsys) -> None:
