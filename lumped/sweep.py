@@ -200,7 +200,8 @@ def _evaluate(chosen: list[LumpedModel], assignments: list[dict[str, float]],
 
 
 def _input_spectra(chosen: list[LumpedModel]) -> np.ndarray:
-    """Stacked input cross-spectral matrices (n, n_f, m, m), each distinct one built once.
+    """Input cross-spectral matrices, each distinct one built once: (n_f, m, m) when all
+    variants share one, else stacked (n, n_f, m, m).
 
     Variants that differ only in mount scales or lateral positions share the excitation
     object and the mounts' longitudinal coordinates (the track delays), hence S_in.
@@ -213,7 +214,7 @@ def _input_spectra(chosen: list[LumpedModel]) -> np.ndarray:
         if key not in cache:
             cache[key] = input_spectral_matrix(v.excitation, longitudinal)
         stack.append(cache[key])
-    return np.stack(stack)
+    return stack[0] if len(cache) == 1 else np.stack(stack)
 
 
 def _check_finite(K: np.ndarray, C: np.ndarray, H: np.ndarray,

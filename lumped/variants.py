@@ -132,13 +132,16 @@ def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedMod
     ModelError
         Unknown key, value out of range, or a layout change the model does not allow.
     """
+    scales: dict[str, list[tuple[str, float]]] = {}  # mount name -> (field, factor), in order
     for key, value in assignment.items():
         if key.startswith("mounts."):
-            model = _scale(model, key, value)
+            _collect_scale(model, key, value, scales)
         elif not key.startswith("layout.") or key[len("layout."):] not in _LAYOUT:
             raise ModelError(f"--set {key}: unknown key; expected mounts.<name-or-group>."
                              "stiffness_scale|damping_scale or layout."
                              + "|".join(_LAYOUT))
+    if scales:  # one new model for all scales (the factors applied in the keys' order)
+        model = model.map_mounts(lambda m: _scaled(m, scales.get(m.name, [])))
     layout = {k[len("layout."):]: v for k, v in assignment.items() if k.startswith("layout.")}
     coherent = layout.get("split_coherent", 1.0)
     if coherent not in (0.0, 1.0):
@@ -156,7 +159,9 @@ def apply_variant(model: LumpedModel, assignment: dict[str, float]) -> LumpedMod
     return model
 
 
-def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
+def _collect_scale(model: LumpedModel, key: str, value: float,
+                   scales: dict[str, list[tuple[str, float]]]) -> None:
+    """Check one ``mounts.<target>.<scale>`` setting and record its factors per mount."""
     parts = key.split(".")
     if len(parts) != 3 or parts[2] not in _SCALES:
         raise ModelError(f"--set {key}: unknown key; expected mounts.<name-or-group>."
@@ -169,14 +174,18 @@ def _scale(model: LumpedModel, key: str, value: float) -> LumpedModel:
     if value < 0.0 or (field == "stiffness_scale" and value == 0.0):
         bound = "> 0" if field == "stiffness_scale" else ">= 0"
         raise ModelError(f"--set {key}: expected a scale {bound}, found {value:g}")
-    fields = _SCALES[field]
+    for m in chosen:
+        scales.setdefault(m.name, []).extend((f, value) for f in _SCALES[field])
 
-    def change(m: Mount) -> Mount:
-        if target not in (m.name, m.group, "*"):
-            return m
-        return m.replace(**{f: value * getattr(m, f) for f in fields})
 
-    return model.map_mounts(change)
+def _scaled(mount: Mount, factors: list[tuple[str, float]]) -> Mount:
+    """``mount`` with each ``(field, factor)`` applied in order (``factor * value``)."""
+    if not factors:
+        return mount
+    values = {}
+    for f, factor in factors:
+        values[f] = factor * values.get(f, getattr(mount, f))
+    return mount.replace(**values)
 
 
 def _lateral(model: LumpedModel) -> int:
