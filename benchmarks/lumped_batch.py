@@ -3,7 +3,8 @@
 Builds ``--variants`` variants of the built-in BR-400 model (random stiffness and damping
 scales of the front and rear mount groups and a random front half-spacing h), assembles
 their matrices once, then times, in the same run, the evaluation matrices -> acceleration
-PSDs of the 6 DOF at the centroid (112 frequencies, 4 flat uncorrelated inputs) -> RMS,
+PSDs of the 6 DOF at the centroid (112 frequencies, 4 uncorrelated inputs with the model's
+flat unit PSD, or with ``--psd terrain`` an ISO 8608 class C road at 15 m/s) -> RMS,
 peak PSD and main spectral peak per DOF by
 
 - ``library``: :func:`lumped.modal_frf.response_psd` (the path ``cabdyn lumped sweep``
@@ -14,17 +15,18 @@ peak PSD and main spectral peak per DOF by
   ``numpy.linalg.solve`` of the 6x6 complex system per pair, ``diag(H S H^H)``, and the
   same statistics per variant.
 
-Each timing is repeated (``--repeat``, median reported; the two batched paths after
-``--warmup`` untimed runs); BLAS is limited to ``--threads`` threads for all three. The
-results must agree (PSDs to 1e-9 of each DOF's peak, the same MSP bins; exit status 1
-otherwise). Also timed once: ``run_sweep`` end to end on a 10 x 10 x 10 x 10 Cartesian study (10 001
-variants with the baseline, building the variant models included). The peak memory of
-the library path (in the sweep's batches, without keeping the PSDs of all variants) is
-measured with ``tracemalloc`` in an extra, untimed run; the process's peak resident set
-comes from ``resource.getrusage``.
+Each timing is repeated (``--repeat`` for the two batched paths, after ``--warmup``
+untimed runs, ``--repeat-naive`` for the loop; medians reported); BLAS is limited to
+``--threads`` threads for all three. The results must agree (PSDs to 1e-9 of each DOF's
+peak, the same MSP bins; exit status 1 otherwise). Also timed once: ``run_sweep`` end to
+end on a 10 x 10 x 10 x 10 Cartesian study (10 001 variants with the baseline, building
+the variant models included). The peak memory of the library path (in the sweep's
+batches, without keeping the PSDs of all variants) is measured with ``tracemalloc`` in an
+extra, untimed run; the process's peak resident set comes from ``resource.getrusage``.
 
-Usage: ``python benchmarks/lumped_batch.py`` (about 2 minutes; ``--repeat 1`` for a quick
-look). Writes ``benchmarks/results/lumped_batch.md``.
+Usage: ``python benchmarks/lumped_batch.py`` (about 2 minutes; ``--repeat-naive 1
+--variants 2000`` for a quick look). Writes ``benchmarks/results/lumped_batch.md``
+(``lumped_batch_terrain.md`` with ``--psd terrain``).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from lumped import iso8608
 from lumped.assembly import assemble_batch, base_matrices_batch
 from lumped.frf import transmissibility
 from lumped.loader import builtin_model_path, load_model
@@ -49,7 +52,7 @@ from lumped.random import output_psd, spectral_statistics
 from lumped.sweep import PAIRS_PER_BATCH, Setting, run_sweep
 from lumped.variants import apply_variant
 
-RESULTS = Path(__file__).parent / "results" / "lumped_batch.md"
+RESULTS = Path(__file__).parent / "results" / "lumped_batch"
 KEYS = ("mounts.front.stiffness_scale", "mounts.rear.stiffness_scale",
         "mounts.front.damping_scale", "mounts.rear.damping_scale",
         "layout.front_half_spacing")
@@ -57,7 +60,17 @@ LOW = np.array([0.5, 0.5, 0.25, 0.25, 0.30])
 HIGH = np.array([1.5, 1.75, 4.0, 4.0, 0.80])
 
 
-def build(n: int, seed: int = 0) -> tuple[dict, float]:
+def input_spectra(f: np.ndarray, m: int, psd: str) -> np.ndarray:
+    """Uncorrelated inputs (n_f, m, m): the model's flat unit PSD, or an ISO 8608 class C
+    road at 15 m/s (a frequency-dependent acceleration PSD)."""
+    if psd == "flat":
+        g = np.ones(f.size)
+    else:
+        g = iso8608.acceleration_psd(f, iso8608.class_coefficient("C"), 15.0, 2.0)
+    return np.einsum("f,jk->fjk", g, np.eye(m)) + 0j
+
+
+def build(n: int, psd: str = "flat", seed: int = 0) -> tuple[dict, float]:
     """Matrices of n random variants (and the time to build them)."""
     model = load_model(builtin_model_path())
     rng = np.random.default_rng(seed)
@@ -68,8 +81,7 @@ def build(n: int, seed: int = 0) -> tuple[dict, float]:
     Kp, Cp, Hp = base_matrices_batch(variants, [model.excitation.base_inputs] * n)
     elapsed = time.perf_counter() - t
     exc = model.excitation
-    S = np.einsum("fj,jk->fjk", np.ones((exc.frequencies.size, len(exc.inputs))),
-                  np.eye(len(exc.inputs))) + 0j                  # flat unit PSD, uncorrelated
+    S = input_spectra(exc.frequencies, len(exc.inputs), psd)
     return {"mats": (M, K, C, H, Kp, Cp, Hp), "S": S, "f": exc.frequencies}, elapsed
 
 
@@ -147,22 +159,30 @@ def sweep_settings() -> list[Setting]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", type=int, default=10_000)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5, help="timed runs of the batched paths")
+    parser.add_argument("--repeat-naive", type=int, default=3, help="timed runs of the loop")
     parser.add_argument("--warmup", type=int, default=1,
                         help="untimed runs before timing the two batched paths")
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads (all paths)")
-    parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument("--psd", choices=("flat", "terrain"), default="flat",
+                        help="input PSD: the model's flat unit PSD or ISO 8608 class C")
+    parser.add_argument("--output", type=Path, help=f"default {RESULTS}[_terrain].md")
     args = parser.parse_args()
+    if args.output is None:
+        args.output = Path(f"{RESULTS}{'' if args.psd == 'flat' else '_terrain'}.md")
     load = os.getloadavg()
     with threadpool_limits(args.threads):
-        d, t_build = build(args.variants)
+        d, t_build = build(args.variants, args.psd)
         n, nf, m = d["mats"][0].shape[0], d["f"].size, d["mats"][4].shape[2]
         print(f"{n} variants, {nf} frequencies, {m} inputs; variant models and matrices "
               f"built in {t_build:.2f} s")
         rows = {}
         for name, fn in (("library", library), ("batched solve", batched_solve),
                          ("naive loop", naive)):
-            out, times = timed(fn, d, args.repeat, 0 if fn is naive else args.warmup)
+            if fn is naive:
+                out, times = timed(fn, d, args.repeat_naive, 0)
+            else:
+                out, times = timed(fn, d, args.repeat, args.warmup)
             rows[name] = (out, times)
             print(f"{name:14s} median {statistics.median(times):7.3f} s  "
                   f"({', '.join(f'{t:.3f}' for t in times)})")
@@ -190,9 +210,12 @@ def render(args: argparse.Namespace, n: int, nf: int, m: int, t_build: float, ro
            n_sweep: int, t_sweep: float, lib_peak: int, rss: int, load: tuple) -> str:
     ref = statistics.median(rows["naive loop"][1])
     lines = ["# Lumped random response: batched evaluation of BR-400 design variants", "",
-             f"{n} variants x {nf} frequencies x {m} inputs, 6 DOF at the centroid; "
-             f"median of {args.repeat} runs ({args.warmup} untimed warm-up run for the batched "
-             f"paths); BLAS threads {args.threads}; "
+             f"{n} variants x {nf} frequencies x {m} uncorrelated inputs ("
+             + ("flat unit PSD" if args.psd == "flat" else "ISO 8608 class C at 15 m/s")
+             + f"), 6 DOF at the centroid; "
+             f"median of {args.repeat} runs of the batched paths (after {args.warmup} untimed "
+             f"warm-up run) and of {args.repeat_naive} runs of the loop; BLAS threads "
+             f"{args.threads}; "
              f"load average at start {load[0]:.2f}; numpy {np.__version__}, "
              f"Python {platform.python_version()}, {platform.machine()}.", "",
              "| evaluation (matrices -> PSDs -> RMS, peak, MSP) | median [s] | runs [s] "
@@ -213,9 +236,9 @@ def render(args: argparse.Namespace, n: int, nf: int, m: int, t_build: float, ro
     lines += ["", f"- Building the {n} variant models and their matrices (not timed above): "
               f"{t_build:.2f} s.",
               f"- `run_sweep` end to end (what `cabdyn lumped sweep` runs) on a 10^4 "
-              f"Cartesian study, {n_sweep} variants with the baseline, variant models, "
-              f"assembly, centroid response, ISO 2631 values and natural "
-              f"frequencies included: {t_sweep:.2f} s.",
+              f"Cartesian study with the model's flat input, {n_sweep} variants with the "
+              f"baseline, variant models, assembly, centroid response, ISO 2631 values and "
+              f"natural frequencies included: {t_sweep:.2f} s.",
               f"- Peak memory of the library evaluation in the sweep's batches of "
               f"{max(1, PAIRS_PER_BATCH // nf)} variants (tracemalloc, numpy arrays, results "
               f"of all variants but not their PSDs kept): {lib_peak / 2**20:.1f} MiB; the PSDs "

@@ -39,8 +39,8 @@ The evaluation is chosen per variant, automatically:
 References
 ----------
 Newland, D. E., *An Introduction to Random Vibrations, Spectral and Wavelet
-Analysis*, 3rd ed., Longman, 1993, ch. 7 (spectral density of the response) and
-ch. 14 (modal form of the frequency response).
+Analysis*, 3rd ed., Longman, 1993, ch. 7 (spectral density of the response of a
+multi-input, multi-output linear system).
 Tisseur, F., Meerbergen, K., "The quadratic eigenvalue problem", SIAM Review 43
 (2001) 235-286, sec. 3 (linearisation, residues).
 """
@@ -58,7 +58,7 @@ from lumped.random import output_psd
 MAX_CONDITION = 1.0e6
 #: Smallest damping ratio of every pole accepted by the spectral path.
 MIN_DAMPING_RATIO = 1.0e-6
-#: Smallest ``|lambda| / w0`` accepted (smaller: a zero mode, direct path).
+#: Smallest ``|lambda|`` relative to the largest pole accepted (smaller: a zero mode, direct path).
 MIN_POLE = 1.0e-8
 #: Variants evaluated at once inside :func:`response_psd` (bounds the work arrays).
 CHUNK = 256
@@ -183,21 +183,30 @@ def spectral_psd(pr: PoleResidue, S_in: np.ndarray, frequencies: np.ndarray) -> 
         ``diag(H S_in H^H)`` in the units of ``S_in`` times those of ``H`` squared.
     """
     n = pr.residues.shape[0]
-    S = np.broadcast_to(np.asarray(S_in).real, (n, *np.shape(S_in)[-3:]))
+    S = np.asarray(S_in).real                                        # ([n,] n_f, m, m)
     j, l = _pairs(S)
     lam, D = _spectral_terms(pr, j, l)                               # (n, keep), (n, 6, p, keep)
+    keep = lam.shape[1]
     lam2 = lam**2
     w2 = (2.0 * np.pi * np.asarray(frequencies, dtype=float)) ** 2
-    x = w2[None, :, None] + lam2.real[:, None, :]                    # (n, n_f, keep)
-    b = np.broadcast_to(lam2.imag[:, None, :], x.shape)
-    den = 1.0 / (x * x + b * b)
-    # Re(D / (x + j b)) = (Re D x + Im D b) / (x^2 + b^2)
-    U = np.concatenate([x * den, b * den], axis=2)                   # (n, n_f, 2 keep)
+    # u_k = 1 / (w^2 + lam_k^2) = (x - j b) / (x^2 + b^2): U = [x, b] / (x^2 + b^2)
+    U = np.empty((n, w2.size, 2 * keep))
+    x, b = U[:, :, :keep], U[:, :, keep:]
+    np.add(w2[None, :, None], lam2.real[:, None, :], out=x)
+    b[...] = lam2.imag[:, None, :]
+    den = x * x
+    den += b * b
+    np.reciprocal(den, out=den)
+    x *= den
+    b *= den
+    # Re(D u) = (Re D x + Im D b) / (x^2 + b^2)
     Db = np.concatenate([D.real, D.imag], axis=3)                    # (n, 6, p, 2 keep)
-    if np.all(S == S[:, :1]):  # frequency-independent S_in: contract it first
-        return U @ np.einsum("nipk,np->nki", Db, S[:, 0, j, l])
-    Y = (U @ np.moveaxis(Db, 3, 1).reshape(n, Db.shape[3], -1)).reshape(n, -1, 6, j.size)
-    return np.einsum("nfip,nfp->nfi", Y, S[:, :, j, l])
+    Sp = S[..., j, l]                                                # ([n,] n_f, p)
+    if np.all(Sp == Sp[..., :1, :]):  # frequency-independent S_in: contract it first
+        Sp = np.broadcast_to(Sp[..., 0, :], (n, j.size))
+        return U @ np.einsum("nipk,np->nki", Db, Sp)
+    Y = (U @ np.moveaxis(Db, 3, 1).reshape(n, 2 * keep, -1)).reshape(n, -1, 6, j.size)
+    return np.einsum("nfip,...fp->nfi", Y, Sp)
 
 
 def _spectral_terms(
@@ -232,7 +241,7 @@ def _spectral_terms(
 
 def _pairs(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Input pairs ``j <= l`` whose spectral entry is nonzero anywhere in ``S``."""
-    used = np.any(S != 0.0, axis=(0, 1))
+    used = np.any(S != 0.0, axis=tuple(range(S.ndim - 2)))
     used = used | used.T
     j, l = np.nonzero(np.triu(used))
     if j.size == 0:  # all-zero input: one harmless pair
@@ -294,23 +303,34 @@ def response_psd(
         raise ValueError(f"method must be auto or one of {METHODS}, found {method!r}")
     n = M.shape[0]
     f = np.asarray(frequencies, dtype=float)
-    S = np.broadcast_to(S_in, (n, f.size, *np.shape(S_in)[-2:]))
+    S_in = np.asarray(S_in)
+    shared = S_in.ndim == 3                                          # one S_in for all
+    real = np.broadcast_to(~np.any(S_in.imag != 0.0, axis=(-3, -2, -1)), (n,))
     T = None if outputs is None else np.broadcast_to(outputs, (n, 6, 6))
     psd = np.empty((n, f.size, 6))
     chosen = np.empty(n, dtype=object)
     for start in range(0, n, CHUNK):
         sl = slice(start, min(n, start + CHUNK))
         psd[sl], chosen[sl] = _chunk(M[sl], K[sl], C[sl], H[sl], Kp[sl], Cp[sl], Hp[sl],
-                                     S[sl], f, None if T is None else T[sl], method)
+                                     S_in if shared else S_in[sl], real[sl], f,
+                                     None if T is None else T[sl], method)
     return ResponsePSD(psd, chosen.astype(str))
 
 
 def _chunk(
     M: np.ndarray, K: np.ndarray, C: np.ndarray, H: np.ndarray, Kp: np.ndarray,
-    Cp: np.ndarray, Hp: np.ndarray, S: np.ndarray, f: np.ndarray, T: np.ndarray | None,
-    method: str,
+    Cp: np.ndarray, Hp: np.ndarray, S: np.ndarray, real: np.ndarray, f: np.ndarray,
+    T: np.ndarray | None, method: str,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One chunk of :func:`response_psd`: (psd, method per variant)."""
+    """One chunk of :func:`response_psd`: (psd, method per variant).
+
+    ``S`` is (n_f, m, m) for all variants or (n, n_f, m, m); ``real`` (n,) tells which
+    variants have a real ``S``.
+    """
+
+    def spectra(sel: np.ndarray) -> np.ndarray:
+        return S if S.ndim == 3 else S[sel]
+
     n = M.shape[0]
     path = np.zeros(n, dtype=int)                                   # 0 direct
     viscous = ~(H.any(axis=(1, 2)) | Hp.any(axis=(1, 2)))
@@ -320,7 +340,7 @@ def _chunk(
         idx = np.flatnonzero(viscous)
         pr = pole_residue(M[idx], K[idx], C[idx], Kp[idx], Cp[idx],
                           None if T is None else T[idx])
-        path[idx] = _eligible(pr, S[idx], method)
+        path[idx] = _eligible(pr, real[idx], method)
     for code, name in enumerate(METHODS):
         sel = np.flatnonzero(path == code)
         if sel.size == 0:
@@ -330,23 +350,22 @@ def _chunk(
                                   Hp[sel], f)
             if T is not None:
                 Hc = np.einsum("nij,nfjm->nfim", T[sel], Hc)
-            psd[sel] = output_psd(Hc, S[sel])
+            psd[sel] = output_psd(Hc, spectra(sel))
             continue
         sub = _subset(pr, np.searchsorted(np.flatnonzero(viscous), sel))
         if name == "modal":
-            psd[sel] = output_psd(modal_transmissibility(sub, f), S[sel])
+            psd[sel] = output_psd(modal_transmissibility(sub, f), spectra(sel))
         else:
-            psd[sel] = spectral_psd(sub, S[sel].real, f)
+            psd[sel] = spectral_psd(sub, spectra(sel).real, f)
     return psd, np.array(METHODS, dtype=object)[path]
 
 
-def _eligible(pr: PoleResidue, S: np.ndarray, method: str) -> np.ndarray:
+def _eligible(pr: PoleResidue, real_input: np.ndarray, method: str) -> np.ndarray:
     """Path code (0 direct, 1 modal, 2 spectral) of each variant with a pole-residue form."""
     lam = pr.poles
     scale = np.abs(lam).max(axis=1)
     modal = (pr.condition <= MAX_CONDITION) & (np.abs(lam).min(axis=1) > MIN_POLE * scale)
     zeta = -lam.real / np.maximum(np.abs(lam), np.finfo(float).tiny)
-    real_input = ~np.any(S.imag != 0.0, axis=(1, 2, 3))
     spectral = modal & real_input & (zeta.min(axis=1) >= MIN_DAMPING_RATIO)
     if method == "modal":
         spectral[:] = False
