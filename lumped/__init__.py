@@ -9,7 +9,8 @@ Pipeline, one module per job:
 - :mod:`lumped.modes` -- undamped and damped modes;
 - :mod:`lumped.excitation`, :mod:`lumped.frf`, :mod:`lumped.random` -- base excitation,
   transmissibility and random response (with :mod:`lumped.iso2631`, :mod:`lumped.iso8608`);
-- :mod:`lumped.variants`, :mod:`lumped.sweep` -- parametric studies;
+- :mod:`lumped.variants`, :mod:`lumped.sweep` -- parametric studies, evaluated in
+  batches by :mod:`lumped.modal_frf` (poles and residues, the direct solve as fallback);
 - :mod:`lumped.tables`, :mod:`lumped.plots` -- text tables and PSD figures.
 
 The rigid-body state is ``q = [x, y, z, rx, ry, rz]`` about the centroid, SI units.
