@@ -152,7 +152,9 @@ class Assembler:
         Returns
         -------
         (ndof, ndof) scipy.sparse.csr_matrix
-            Duplicates summed; canonical (sorted indices, no duplicates).
+            Duplicates summed; canonical (sorted indices, no duplicates).  It owns
+            its index arrays, so in-place operations on it (``eliminate_zeros``,
+            ``sort_indices``) cannot change another matrix of the same assembler.
         """
         values = np.asarray(values, dtype=float)
         expected = (self.n_elements, self.n_local, self.n_local)
@@ -163,12 +165,19 @@ class Assembler:
             return sp.csr_matrix(shape)
         if not self.blocked:
             data = np.add.reduceat(values.reshape(-1)[self._perm], self._starts)
-            return sp.csr_matrix((data, self._indices, self._indptr), shape=shape, copy=False)
+            return self._csr(data, shape)
         k = self.n_local // _BLOCK
         blocks = values.reshape(self.n_elements, k, _BLOCK, k, _BLOCK).transpose(0, 1, 3, 2, 4)
         block_sums = self._sum @ blocks.reshape(-1, _BLOCK * _BLOCK)
         data = block_sums.reshape(-1)[self._csr_perm]
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=shape, copy=False)
+        return self._csr(data, shape)
+
+    def _csr(self, data: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
+        """A CSR matrix on copies of the shared structure (the values are already new)."""
+        return sp.csr_matrix(
+            (data, self._indices.copy(), self._indptr.copy()), shape=shape, copy=False
+        )
+
 
 def assemble(element_dofs: np.ndarray, values: np.ndarray, ndof: int) -> sp.csr_matrix:
     """One-off assembly: ``Assembler(element_dofs, ndof).matrix(values)``."""

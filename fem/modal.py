@@ -14,12 +14,10 @@ first.  Its size matters: ``|sigma|`` far below the lowest elastic eigenvalue
 ``lam_1`` lets the near-null space swamp the elastic part of every
 shift-inverted vector (measured: 5e-7 relative eigenvalue error instead of
 4e-11 at ``lam_1 / |sigma| = 4000``), far above it slows Lanczos down.  By
-default :func:`solve_modes` starts from :func:`default_shift` (about 1e-8 of
-the mesh's top eigenvalue), estimates ``lam_1`` by 4 steps of block inverse
-iteration with Rayleigh-Ritz, and re-factorises at ``sigma = -lam_1`` when the
-shift moves by more than a factor 3.  An estimate taken at a shift not well
-below it is confirmed from the new shift, which may only raise ``|sigma|``
-(at most ``SHIFT_ROUNDS`` rounds).
+default :func:`solve_modes` solves at :func:`default_shift` (about 1e-8 of
+the mesh's top eigenvalue); only when that solution contains zero modes is it
+repeated at ``sigma = -lam_1``, the lowest elastic eigenvalue just found, so
+a supported or mounted model costs one factorisation and one Lanczos run.
 
 Zero modes
 ----------
@@ -50,7 +48,6 @@ from fem.linalg import Solve, factorize
 
 SHIFT_FACTOR = 1e-8  # first shift: -SHIFT_FACTOR * median(diag K / diag M) on free DOFs
 SHIFT_OF_LOWEST = 1.0  # final shift: -SHIFT_OF_LOWEST * (estimated lowest elastic eigenvalue)
-SHIFT_ROUNDS = 3  # at most this many re-factorisations to place the shift
 DENSE_LIMIT = 400  # at most this many free DOFs: dense generalized eigensolver
 
 
@@ -128,17 +125,6 @@ def _factor(K: sp.csr_matrix, M: sp.csr_matrix, sigma: float, backend: str | Non
         raise ModelError(_singular_message(sigma)) from exc
 
 
-def _ritz_estimate(K: sp.csr_matrix, M: sp.csr_matrix, solve: Solve, block: int) -> np.ndarray:
-    """Ritz values after 4 steps of block inverse iteration (ascending, rough)."""
-    x = np.random.default_rng(1).standard_normal((K.shape[0], block))
-    for _ in range(4):
-        x, _ = np.linalg.qr(np.asarray(solve(M @ x)).reshape(x.shape))
-    try:
-        return sla.eigh(x.T @ (K @ x), x.T @ (M @ x), eigvals_only=True)
-    except np.linalg.LinAlgError:
-        return np.zeros(0)
-
-
 def _refine_shift(lam: np.ndarray, sigma0: float, zero_lam: float) -> float:
     """``-SHIFT_OF_LOWEST * (lowest eigenvalue above the zero threshold)``, else ``sigma0``.
 
@@ -196,24 +182,17 @@ def _solve_free(
     if sigma is not None:
         return (*_sparse_modes(K, M, count, _factor(K, M, sigma, backend), sigma), sigma)
     sigma = default_shift(K, M)
-    solve = _factor(K, M, sigma, backend)
-    # Ritz values below this are near-null (rigid, mechanism, or far below the
-    # mesh's scale: 1e-13 of its top eigenvalue is ~500 times rounding level)
+    lam, x = _sparse_modes(K, M, count, _factor(K, M, sigma, backend), sigma)
+    # Eigenvalues below this are near-null (rigid, mechanism, or far below the
+    # mesh's scale: 1e-13 of its top eigenvalue is ~500 times rounding level).
     floor = max(zero_lam, 1e-13 * abs(sigma) / SHIFT_FACTOR)
-    for round_ in range(SHIFT_ROUNDS):
-        ritz = _ritz_estimate(K, M, solve, min(n, 12))
-        new = _refine_shift(ritz, sigma, floor)
-        if 1 / 3 < new / sigma < 3.0 or (round_ and abs(new) < 3 * abs(sigma)):
-            # later rounds may only raise |sigma|: at sigma ~ -lam_1 the zero modes
-            # converge too slowly under inverse iteration to be told from lam_1
-            break
-        # the estimate is reliable when the near-null space was well separated at
-        # this shift (or absent); otherwise confirm it from the new shift
-        trusted = abs(sigma) < 0.1 * abs(new) or bool(np.all(ritz > floor))
-        sigma, solve = new, _factor(K, M, new, backend)
-        if trusted:
-            break
-    return (*_sparse_modes(K, M, count, solve, sigma), sigma)
+    elastic = lam[lam > floor]
+    if elastic.size in (0, lam.size):
+        return lam, x, sigma  # no near-null space to swamp the elastic modes (or nothing else)
+    new = _refine_shift(lam, sigma, floor)
+    if 1 / 3 < new / sigma < 3.0:
+        return lam, x, sigma  # the shift is already of the order of the lowest elastic mode
+    return (*_sparse_modes(K, M, count, _factor(K, M, new, backend), new), new)
 
 
 def _singular_message(sigma: float) -> str:
@@ -277,6 +256,8 @@ def solve_modes(
     idx = np.flatnonzero(free)
     kf = K[idx][:, idx]
     mf = M[idx][:, idx]
+    kf.eliminate_zeros()  # assembled matrices store exact zeros (M ~6x its nonzeros on shells)
+    mf.eliminate_zeros()
     count = min(int(count), idx.size)
     if count <= 0:
         return ModalResult(np.zeros(0), np.zeros(0), np.zeros((n, 0)), 0, float(sigma or 0.0),

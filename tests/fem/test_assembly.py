@@ -79,3 +79,22 @@ def test_bad_input_shapes() -> None:
 def test_no_elements_gives_an_empty_matrix() -> None:
     k = Assembler(np.zeros((0, 12), dtype=np.int64), 18).matrix(np.zeros((0, 12, 12)))
     assert k.shape == (18, 18) and k.nnz == 0
+
+
+@pytest.mark.parametrize("blocked", [True, False])
+def test_matrices_own_their_structure(blocked: bool) -> None:
+    # An in-place operation on one assembled matrix (eliminate_zeros on a mass
+    # matrix with exact zeros) must not change another matrix of the assembler.
+    conn = _quad_grid(3, 2)
+    dofs = element_dofs(conn) if blocked else element_dofs(conn)[:, ::-1].copy()
+    ndof = 6 * 12
+    asm = Assembler(dofs, ndof)
+    assert asm.blocked is blocked
+    values = _random_symmetric(6, 24, seed=7)
+    sparse_values = values.copy()
+    sparse_values[:, ::2, :] = 0.0  # stored exact zeros in every other row
+    k = asm.matrix(values)
+    m = asm.matrix(sparse_values)
+    m.eliminate_zeros()
+    assert m.nnz < k.nnz
+    np.testing.assert_allclose(k.toarray(), _naive(dofs, values, ndof), rtol=0, atol=1e-13)

@@ -139,8 +139,8 @@ def test_shift_is_placed_at_the_lowest_elastic_mode(backend: str) -> None:
     K, M = _chain(120, seed=5)  # 720 DOF: sparse path, 6 zero modes
     res = solve_modes(K, M, 12, backend=backend)
     lam7 = res.eigenvalues[6]
-    # default: sigma = -(estimated lowest elastic eigenvalue); the estimate is a
-    # Ritz upper bound from 4 inverse-iteration steps, so within a factor ~3
+    # default: with zero modes present the solve is repeated at sigma = -(lowest
+    # elastic eigenvalue of the first solve), which that solve gives to ~1e-7
     assert 1 / 3 < -res.sigma / lam7 < 3
     ref = _dense_freqs(K, M)[6:12]
     np.testing.assert_allclose(res.frequencies_hz[6:], ref, rtol=1e-8)
@@ -158,7 +158,7 @@ def test_everything_fixed_gives_no_modes() -> None:
 @pytest.mark.parametrize("factor", [1e-2, 1e-12])
 def test_shift_recovers_from_a_poor_first_shift(factor: float, monkeypatch) -> None:
     # a first shift far above lam_1 (zero modes unresolved by inverse iteration)
-    # or far below it: the rounds still end near -lam_1 with accurate modes
+    # or far below it: the repeated solve still ends near -lam_1 with accurate modes
     import fem.modal
 
     monkeypatch.setattr(fem.modal, "SHIFT_FACTOR", factor)
@@ -168,3 +168,21 @@ def test_shift_recovers_from_a_poor_first_shift(factor: float, monkeypatch) -> N
     assert res.zero_modes == 6
     assert 1 / 3 < -res.sigma / res.eigenvalues[6] < 3
     np.testing.assert_allclose(res.frequencies_hz[6:], ref[6:], rtol=1e-8)
+
+
+def test_supported_model_is_solved_once_at_the_default_shift(monkeypatch) -> None:
+    # No zero modes: the first solve is already accurate, so no second
+    # factorisation is made and the shift stays the conditioning-safe default.
+    import fem.modal
+
+    K, M = _chain(120, seed=8)
+    fixed = np.arange(6)  # clamp the first node: no rigid-body motion left
+    calls = []
+    real = fem.modal.factorize
+    monkeypatch.setattr(fem.modal, "factorize", lambda *a, **k: calls.append(1) or real(*a, **k))
+    res = solve_modes(K, M, 10, fixed=fixed)
+    assert len(calls) == 1 and res.zero_modes == 0
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    assert res.sigma == fem.modal.default_shift(K[free][:, free], M[free][:, free])
+    ref = _dense_freqs(K[free][:, free], M[free][:, free])[:10]
+    np.testing.assert_allclose(res.frequencies_hz, ref, rtol=1e-8)
