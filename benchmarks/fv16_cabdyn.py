@@ -5,11 +5,8 @@ then K and M), ``solve`` (:func:`fem.modal.solve_modes`: elimination of the clam
 DOF, one factorisation, shift-invert Lanczos).  ``CABDYN_SOLVER`` selects the
 factorisation backend.
 
-Usage: ``python benchmarks/fv16_cabdyn.py --n 64 [--sigma S] [--tuned]``.  ``--sigma``
-fixes the shift [rad^2/s^2] instead of letting :func:`fem.modal.solve_modes` place it;
-``--tuned`` (reported as ``cabdyn-tuned``) drops the stored zeros of K and M before the
-solve and fixes ``sigma = -1`` (both through the public API), to measure what these two
-changes to the default path would gain.
+Usage: ``python benchmarks/fv16_cabdyn.py --n 64 [--sigma S]``.  ``--sigma`` fixes the
+shift [rad^2/s^2] instead of letting :func:`fem.modal.solve_modes` place it.
 """
 
 from __future__ import annotations
@@ -39,14 +36,9 @@ def main() -> None:
         k = assembler.matrix(ke)
         m = assembler.matrix(me)
     del ke, me
-    sigma = -1.0 if args.tuned and args.sigma is None else args.sigma
     with timer.phase("solve"):
-        if args.tuned:  # copies: K and M share the assembler's index arrays
-            k, m = k.copy(), m.copy()
-            k.eliminate_zeros()
-            m.eliminate_zeros()
         fixed = (NDOF_PER_NODE * clamped_nodes(coords)[:, None] + np.arange(NDOF_PER_NODE)).ravel()
-        result = solve_modes(k, m, args.modes, fixed, sigma=sigma)
+        result = solve_modes(k, m, args.modes, fixed, sigma=args.sigma)
     emit(
         "cabdyn",
         args.n,

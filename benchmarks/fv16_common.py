@@ -79,7 +79,6 @@ def parse_args(description: str, sigma: bool = False) -> argparse.Namespace:
     parser.add_argument("--modes", type=int, default=MODES)
     if sigma:
         parser.add_argument("--sigma", type=float, default=None, help="fixed shift [rad^2/s^2]")
-        parser.add_argument("--tuned", action="store_true", help="drop stored zeros, sigma = -1")
     return parser.parse_args()
 
 

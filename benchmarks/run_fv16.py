@@ -33,13 +33,12 @@ from fv16_common import NAFEMS_HZ  # noqa: E402
 # Barton's semi-analytical FV16 frequencies [Hz] (lambda^2 = 3.492, 8.525, 21.43, 27.33,
 # 31.11, 54.44 with f = lambda^2 / (2 pi a^2) sqrt(D / (rho t))), quoted with NAFEMS R0015.
 BARTON_HZ = np.array([0.4205, 1.0265, 2.5803, 3.2907, 3.7458, 6.5549])
-CODES = ("cabdyn", "cabdyn-tuned", "pyfe3d", "calculix")
+CODES = ("cabdyn", "pyfe3d", "calculix")
 DEFAULT_CODES = ("cabdyn", "pyfe3d", "calculix")
 PEERS = ("pyfe3d", "calculix")
 # code -> (script, extra arguments)
 SCRIPTS = {
     "cabdyn": ("fv16_cabdyn.py", []),
-    "cabdyn-tuned": ("fv16_cabdyn.py", ["--tuned"]),
     "pyfe3d": ("fv16_pyfe3d.py", []),
     "calculix": ("fv16_calculix.py", []),
 }
@@ -179,13 +178,12 @@ def target_lines(records: list[dict]) -> list[str]:
         if not peers:
             continue
         best = min(peers, key=lambda r: r["wall_s"])
-        for code in ("cabdyn", "cabdyn-tuned"):
-            if code in at:
-                ratio = at[code]["wall_s"] / best["wall_s"]
-                out.append(
-                    f"- {n}x{n}: {code} total {at[code]['wall_s']:.2f} s = {ratio:.3f} x the "
-                    f"fastest peer ({best['code']}, {best['wall_s']:.2f} s)."
-                )
+        if "cabdyn" in at:
+            ratio = at["cabdyn"]["wall_s"] / best["wall_s"]
+            out.append(
+                f"- {n}x{n}: cabdyn total {at['cabdyn']['wall_s']:.2f} s = {ratio:.3f} x the "
+                f"fastest peer ({best['code']}, {best['wall_s']:.2f} s)."
+            )
     return out
 
 
