@@ -13,16 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fem.dofs import NDOF_PER_NODE
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrices: ``skew(v) @ w == cross(v, w)``; ``(..., 3) -> (..., 3, 3)``."""
-    v = np.asarray(v, dtype=float)
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+from lumped.kinematics import skew  # one cross-product matrix for both models
 
 
 def rigid_body_vectors(coords: np.ndarray, reference: np.ndarray) -> np.ndarray:
