@@ -217,32 +217,11 @@ class _PardisoFactor:
             _ORDERING[self._key] = self._solver.perm.copy()
 
     def _call(self, phase: int, b: np.ndarray) -> np.ndarray:
-        s = self._solver
         x = np.zeros_like(b)
-        error = ctypes.c_int32(0)
-        i32 = ctypes.POINTER(ctypes.c_int32)
-        f64 = ctypes.POINTER(ctypes.c_double)
-        s._mkl_pardiso(
-            s.pt.ctypes.data_as(ctypes.POINTER(s._pt_type[0])),
-            ctypes.byref(ctypes.c_int32(1)),
-            ctypes.byref(ctypes.c_int32(1)),
-            ctypes.byref(ctypes.c_int32(s.mtype)),
-            ctypes.byref(ctypes.c_int32(phase)),
-            ctypes.byref(ctypes.c_int32(self.n)),
-            self._data.ctypes.data_as(f64),
-            self._ia.ctypes.data_as(i32),
-            self._ja.ctypes.data_as(i32),
-            s.perm.ctypes.data_as(i32),
-            ctypes.byref(ctypes.c_int32(b.shape[1])),
-            s.iparm.ctypes.data_as(i32),
-            ctypes.byref(ctypes.c_int32(0)),
-            b.ctypes.data_as(f64),
-            x.ctypes.data_as(f64),
-            ctypes.byref(error),
-        )
-        if error.value != 0:
+        error = _pardiso(self._solver, phase, self._ia, self._ja, self._data, b, x)
+        if error != 0:
             raise FactorizationError(
-                f"PARDISO error {error.value} (mtype {s.mtype}, phase {phase})"
+                f"PARDISO error {error} (mtype {self._solver.mtype}, phase {phase})"
             )
         return x
 
@@ -285,23 +264,42 @@ def _release_factor(solver, ia: np.ndarray, ja: np.ndarray, data: np.ndarray) ->
 
 def _release(solver, ia: np.ndarray, ja: np.ndarray, data: np.ndarray) -> None:
     """Free PARDISO's internal memory for this factor (phase -1)."""
+    _pardiso(solver, _RELEASE, ia, ja, data)
+
+
+def _pardiso(
+    solver,
+    phase: int,
+    ia: np.ndarray,
+    ja: np.ndarray,
+    data: np.ndarray,
+    b: np.ndarray | None = None,
+    x: np.ndarray | None = None,
+) -> int:
+    """One call of MKL's ``pardiso`` on a one-based CSR upper triangle; returns its error code.
+
+    ``b`` and ``x`` are Fortran-ordered ``(n, nrhs)`` right-hand sides and solutions
+    (absent for the release phase).
+    """
     error = ctypes.c_int32(0)
     i32 = ctypes.POINTER(ctypes.c_int32)
+    f64 = ctypes.POINTER(ctypes.c_double)
     solver._mkl_pardiso(
         solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
-        ctypes.byref(ctypes.c_int32(1)),
-        ctypes.byref(ctypes.c_int32(1)),
+        ctypes.byref(ctypes.c_int32(1)),  # maxfct
+        ctypes.byref(ctypes.c_int32(1)),  # mnum
         ctypes.byref(ctypes.c_int32(solver.mtype)),
-        ctypes.byref(ctypes.c_int32(_RELEASE)),
+        ctypes.byref(ctypes.c_int32(phase)),
         ctypes.byref(ctypes.c_int32(ia.size - 1)),
-        data.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+        data.ctypes.data_as(f64),
         ia.ctypes.data_as(i32),
         ja.ctypes.data_as(i32),
         solver.perm.ctypes.data_as(i32),
-        ctypes.byref(ctypes.c_int32(1)),
+        ctypes.byref(ctypes.c_int32(1 if b is None else b.shape[1])),
         solver.iparm.ctypes.data_as(i32),
-        ctypes.byref(ctypes.c_int32(0)),
-        None,
-        None,
+        ctypes.byref(ctypes.c_int32(0)),  # msglvl
+        None if b is None else b.ctypes.data_as(f64),
+        None if x is None else x.ctypes.data_as(f64),
         ctypes.byref(error),
     )
+    return error.value
