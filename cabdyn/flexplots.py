@@ -8,30 +8,25 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from cabdyn.core.mounts import DOFS
 from cabdyn.flexresponse import PointComparison
 
+#: Pixels per inch of the figures (8 x 5 in: 960 x 600 pixels).
+_DPI = 120
 
-def plot_point_comparison(frequencies, pc: PointComparison, dof_names: tuple[str, ...],
-                          path: Path, weightings: tuple[str, ...] | None = None) -> Path:
-    """Translational acceleration PSDs at one point, FE solid and lumped dashed.
 
-    The legend gives each curve's RMS and, with ``weightings``, its ISO 2631-1 weighted
-    RMS; the title gives both cabs' ``a_v``.
+def point_figure(frequencies, pc: PointComparison, dof_names: tuple[str, ...],
+                 weightings: tuple[str, ...] | None = None):
+    """The figure of :func:`plot_point_comparison` (same parameters, no file).
 
-    Parameters
-    ----------
-    frequencies : (n_f,) float [Hz]
-    pc : PointComparison
-    dof_names : tuple of 6 str
-    path : Path
-        Output file (format from the suffix).
-    weightings : tuple of 6 str, optional
-        The ISO 2631-1 weighting of each DOF (``FlexResponse.weightings``).
+    The layout is fixed (no layout pass): 8 x 5 in with margins that hold the two-line
+    title, the axis labels and the tick labels of a log axis.
 
     Returns
     -------
-    Path
+    matplotlib.figure.Figure
     """
     from matplotlib.figure import Figure
 
@@ -41,8 +36,8 @@ def plot_point_comparison(frequencies, pc: PointComparison, dof_names: tuple[str
             text += f", {weightings[k]} {loc.weighted_rms[k]:.3g}"
         return text
 
-    fig = Figure(figsize=(8.0, 5.0))
-    ax = fig.subplots()
+    fig = Figure(figsize=(8.0, 5.0), dpi=_DPI)
+    ax = fig.add_axes((0.10, 0.10, 0.87, 0.78))
     for k in range(3):
         line, = ax.plot(frequencies, pc.fe.psd[:, k],
                         label=f"{DOFS[k]} {dof_names[k]} " + label("FE", pc.fe, k))
@@ -60,6 +55,39 @@ def plot_point_comparison(frequencies, pc: PointComparison, dof_names: tuple[str
     ax.set_title(f"Acceleration PSD at {pc.attachment.point.name}: flexible (FE) and rigid "
                  f"(lumped) cab\na_v {pc.fe.a_v:.3g} m/s$^2$ flexible, "
                  f"{pc.lumped.a_v:.3g} m/s$^2$ rigid", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, metadata={"Software": None})
-    return path
+    return fig
+
+
+def plot_point_comparison(frequencies, pc: PointComparison, dof_names: tuple[str, ...],
+                          path: Path, weightings: tuple[str, ...] | None = None) -> Path:
+    """Translational acceleration PSDs at one point, FE solid and lumped dashed.
+
+    The legend gives each curve's RMS and, with ``weightings``, its ISO 2631-1 weighted
+    RMS; the title gives both cabs' ``a_v``.
+
+    Parameters
+    ----------
+    frequencies : (n_f,) float [Hz]
+    pc : PointComparison
+    dof_names : tuple of 6 str
+    path : Path
+        Output file (format from the suffix; a PNG is written without metadata by
+        :mod:`cabdyn.pngfile`).
+    weightings : tuple of 6 str, optional
+        The ISO 2631-1 weighting of each DOF (``FlexResponse.weightings``).
+
+    Returns
+    -------
+    Path
+    """
+    fig = point_figure(frequencies, pc, dof_names, weightings)
+    if Path(path).suffix.lower() == ".png":
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        from cabdyn.pngfile import write_png
+
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return write_png(np.asarray(canvas.buffer_rgba())[..., :3], path)
+    fig.savefig(path, metadata={"Software": None})
+    return Path(path)

@@ -343,23 +343,19 @@ def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monke
                                atol=1e-9 * np.abs(ref.fe.transmissibility).max())
 
 
-def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path, monkeypatch):
+def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path):
     # The figure's legend and title carry the response's own numbers (RMS by the
     # trapezoid, ISO 2631-1 weighted RMS, a_v), formatted to 3 significant digits.
-    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
 
-    from cabdyn.flexplots import plot_point_comparison
+    from cabdyn.flexplots import plot_point_comparison, point_figure
 
     result = fe_response(load_fe_model(excited_box(tmp_path / "model")))
     pc = result.points[0]
-    drawn = []
-    save = Figure.savefig
-    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: (drawn.append(fig),
-                                                                  save(fig, *a, **k))[1])
-    out = plot_point_comparison(result.frequencies, pc, result.lumped.axes.motion_names,
-                                tmp_path / "p.png", weightings=result.weightings)
-    assert out.is_file() and len(drawn) == 1
-    ax = drawn[0].axes[0]
+    fig = point_figure(result.frequencies, pc, result.lumped.axes.motion_names,
+                       weightings=result.weightings)
+    ax = fig.axes[0]
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     for k in range(3):
         for side, loc in (("FE", pc.fe), ("lumped", pc.lumped)):
@@ -370,6 +366,23 @@ def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path, monkeypatch)
     # the legend sits inside the axes, above every curve (the headroom of 30 x the peak)
     top = max(line.get_ydata().max() for line in ax.get_lines())
     assert ax.get_ylim()[1] >= 29.9 * top
+    # the fixed layout holds every text: title, axis labels, tick labels and legend lie
+    # inside the figure (1 pixel of slack for antialiased edges)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()  # places the axis labels and ticks
+    renderer = canvas.get_renderer()
+    texts = [ax.title, ax.xaxis.label, ax.yaxis.label, ax.get_legend()]
+    texts += [t for t in ax.get_xticklabels() + ax.get_yticklabels()
+              if t.get_visible() and t.get_text()
+              and ax.get_ylim()[0] <= t.get_position()[1] <= ax.get_ylim()[1]]
+    width, height = canvas.get_width_height()
+    for t in texts:
+        box = t.get_window_extent(renderer)
+        assert box.x0 >= -1 and box.y0 >= -1 and box.x1 <= width + 1 and box.y1 <= height + 1, t
+    # the file is that figure's pixels: 8 x 5 in at 120 dpi
+    out = plot_point_comparison(result.frequencies, pc, result.lumped.axes.motion_names,
+                                tmp_path / "p.png", weightings=result.weightings)
+    assert Image.open(out).size == (960, 600)
 
 
 def test_modal_damping_is_projected_on_the_damped_dofs_only():
