@@ -9,6 +9,7 @@ Progress goes to an optional ``progress(done, total, label)`` callback.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -167,17 +168,7 @@ class CrossCheck:
 
     def lumped_mode_set(self) -> ModeSet:
         """The lumped modes drawn as rigid motions of the FE mesh about the centroid."""
-        R = rigid_body_vectors(self.model.coords, self.mass.centroid_m)
-        n = self.model.n_nodes
-        q = self.lumped_modes.shapes
-        shapes = (R @ q).T.reshape(q.shape[1], n, 6)
-        cells = tuple((b.type, b.conn) for b in self.model.mesh.blocks)
-        return ModeSet(points=self.model.coords, cells=cells,
-                       displacements=shapes[:, :, :3], rotations=shapes[:, :, 3:],
-                       frequencies_hz=self.lumped_modes.frequencies_hz,
-                       labels=tuple(self.lumped_modes.dominant),
-                       numbers=np.arange(1, q.shape[1] + 1), axes=self.model.axes,
-                       kind="Lumped mode", markers=markers_of(self.model))
+        return lumped_mode_set(self.model, self.mass, self.lumped_modes)
 
     def rendered_modes(self, structural: int = STRUCTURAL_RENDERED) -> np.ndarray:
         """FE modes shown in a run: the paired ones and the first ``structural`` structural
@@ -207,6 +198,34 @@ class CrossCheck:
         return out
 
 
+def lumped_mode_set(model: FEModel, mass: MassProperties, lumped_modes: Modes) -> ModeSet:
+    """The lumped modes drawn as rigid motions of the FE mesh about the centroid.
+
+    Parameters
+    ----------
+    model : FEModel
+    mass : MassProperties
+        The FE model's mass properties (its centroid is the centre of the motions).
+    lumped_modes : Modes
+        The lumped model's undamped modes.
+
+    Returns
+    -------
+    ModeSet
+    """
+    R = rigid_body_vectors(model.coords, mass.centroid_m)
+    n = model.n_nodes
+    q = lumped_modes.shapes
+    shapes = (R @ q).T.reshape(q.shape[1], n, 6)
+    cells = tuple((b.type, b.conn) for b in model.mesh.blocks)
+    return ModeSet(points=model.coords, cells=cells,
+                   displacements=shapes[:, :, :3], rotations=shapes[:, :, 3:],
+                   frequencies_hz=lumped_modes.frequencies_hz,
+                   labels=tuple(lumped_modes.dominant),
+                   numbers=np.arange(1, q.shape[1] + 1), axes=model.axes,
+                   kind="Lumped mode", markers=markers_of(model))
+
+
 def analyse(
     source: str | Path | FEModel,
     *,
@@ -216,6 +235,7 @@ def analyse(
     progress: Progress = no_progress,
     system: FESystem | None = None,
     response: bool = False,
+    lumped_ready: Callable[[ModeSet], object] | None = None,
 ) -> CrossCheck:
     """Mass properties, lumped modes, FE modes and their correlation.
 
@@ -240,6 +260,9 @@ def analyse(
         superposes (:func:`response_mode_count`) in the same eigen-solve as the
         cross-check's, kept in ``solved_modes`` for :func:`point_response`; the
         cross-check uses the lowest of them, as it would have solved them.
+    lumped_ready : callable, optional
+        Called with :func:`lumped_mode_set` as soon as the lumped modes are known,
+        before the FE eigen-solve (a run hands their pictures to its render worker).
 
     Returns
     -------
@@ -255,6 +278,8 @@ def analyse(
     progress(1, _STEPS, "lumped model and its modes")
     lumped = lumped_from_fe(model, system, mass)
     lmodes = undamped_modes(lumped)
+    if lumped_ready is not None:
+        lumped_ready(lumped_mode_set(model, mass, lmodes))
     R = rigid_body_vectors(system.coords, mass.centroid_m)
     wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
     at_least = None
@@ -546,7 +571,8 @@ def run(
     from contextlib import nullcontext
 
     from cabdyn.inputs import run_inputs
-    from cabdyn.renderpool import DEFAULT_WORKERS, RenderPool
+    from cabdyn.renderpool import DEFAULT_WORKERS, Pending, RenderPool
+    from cabdyn.runfiles import submit_lumped_overview
     from cabdyn.thesis import is_thesis_model
 
     path = builtin_fe_model_path() if source is None else Path(source)
@@ -554,9 +580,20 @@ def run(
         n = DEFAULT_WORKERS if workers is None else workers
         owned = RenderPool(n, quiet_vtk=quiet_vtk, opaque=opaque)
     with staged_output(out) as stage, owned if pool is None else nullcontext(pool) as pool:
-        result = analyse(load_model(path, units), stiffness_scale=stiffness_scale,
-                         progress=progress, response=True)
-        images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque)
+        overview = Pending()  # drawn by the render worker while the FE modes are solved
+
+        def lumped_ready(modes: ModeSet) -> None:
+            overview.items.extend(
+                submit_lumped_overview(modes, stage, pool=pool, opaque=opaque).items)
+
+        try:
+            result = analyse(load_model(path, units), stiffness_scale=stiffness_scale,
+                             progress=progress, response=True, lumped_ready=lumped_ready)
+        except BaseException:
+            overview.cancel()  # no worker may write into the staging folder once it goes
+            raise
+        images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque,
+                               overview=overview)
         try:
             limit = None
             if limit_scale and stiffness_scale == 1.0:

@@ -44,8 +44,21 @@ def _canvas(size: tuple[int, int], opaque: bool):
     return _CANVASES[key]
 
 
+def _exit_now() -> None:
+    """End a worker process without tearing its interpreter down.
+
+    Registered last, this exit handler runs first: the windows' release and the
+    module teardown (about 0.2 s of a run's shut-down, for nothing: every file the
+    worker wrote is complete and closed by then) are skipped.
+    """
+    os._exit(0)
+
+
 def _start_worker(quiet_vtk: bool, opaque: bool) -> None:
     """Worker initialiser: silence VTK if the application asked, open the window."""
+    import atexit
+
+    atexit.register(_exit_now)
     if quiet_vtk:
         from vtkmodules.vtkCommonCore import vtkObject
 
@@ -151,20 +164,33 @@ class RenderPool:
         return self.executor.submit(fn, *args, **kwargs)
 
 
+def submit_overview(pool: RenderPool | None, modes: ModeSet, path: Path, *,
+                    opaque: bool = False) -> Pending:
+    """Hand the overview sheet of ``modes`` (every mode in the iso view, 3 columns) to
+    ``pool``; ``path``'s folder is created."""
+    pool = pool or RenderPool(0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return Pending([pool.submit(overview_job, modes, path, view="iso", columns=3,
+                                opaque=opaque)])
+
+
 def submit_modes(pool: RenderPool | None, modes: ModeSet, out: Path, *,
                  views: tuple[str, ...], sheet: bool = True, gif: bool = False,
                  gif_frames: int = 16, opaque: bool = False,
-                 overview: tuple[ModeSet, Path] | None = None) -> Pending:
+                 overview: tuple[ModeSet, Path] | Pending | None = None) -> Pending:
     """Hand every mode of ``modes`` (and an optional overview sheet) to ``pool``.
 
     Each job gets only its own mode, so that little is sent to the worker.
+    ``overview`` is a mode set and the sheet's path, or the jobs of an overview
+    already handed to the pool (:func:`submit_overview`), which come first.
     """
     pool = pool or RenderPool(0)
     out.mkdir(parents=True, exist_ok=True)
     pending = Pending()
-    if overview is not None:  # the longest job first
-        pending.items.append(pool.submit(overview_job, overview[0], overview[1], view="iso",
-                                         columns=3, opaque=opaque))
+    if isinstance(overview, Pending):
+        pending.items.extend(overview.items)
+    elif overview is not None:  # the longest job first
+        pending.items.extend(submit_overview(pool, *overview, opaque=opaque).items)
     for i in range(modes.count):
         pending.items.append(pool.submit(mode_job, subset(modes, i), 0, out, views=views,
                                          sheet=sheet, gif=gif, gif_frames=gif_frames,

@@ -107,10 +107,27 @@ def write_outputs(
     return RunResult(Path(out), files)
 
 
+#: The lumped modes' overview sheet of a run, relative to its output directory.
+LUMPED_OVERVIEW = Path("modes") / "lumped_modes_iso.png"
+
+
+def submit_lumped_overview(modes: ModeSet, stage: Path, *, pool: RenderPool | None = None,
+                           opaque: bool = False) -> Pending:
+    """Hand the lumped modes' overview sheet of a run to ``pool`` (in-process when
+    ``None``), before the FE modes are known (:func:`cabdyn.pipeline.lumped_mode_set`)."""
+    from cabdyn.renderpool import submit_overview
+
+    return submit_overview(pool, modes, stage / LUMPED_OVERVIEW, opaque=opaque)
+
+
 def submit_images(result: CrossCheck, stage: Path, *, pool: RenderPool | None = None,
                   gif: bool = False, opaque: bool = False,
-                  render_indices: np.ndarray | None = None) -> tuple[Pending, ModeSet]:
+                  render_indices: np.ndarray | None = None,
+                  overview: Pending | None = None) -> tuple[Pending, ModeSet]:
     """Hand the mode pictures of a run to ``pool`` (in-process when ``None``).
+
+    ``overview``: the lumped modes' sheet, if already handed to the pool
+    (:func:`submit_lumped_overview`); otherwise it is handed over here.
 
     Returns
     -------
@@ -122,9 +139,11 @@ def submit_images(result: CrossCheck, stage: Path, *, pool: RenderPool | None = 
 
     idx = result.rendered_modes() if render_indices is None else np.asarray(render_indices)
     shown = result.mode_set(idx)
-    folder = stage / "modes"
-    pending = submit_modes(pool, shown, folder, views=render.VIEWS, gif=gif, opaque=opaque,
-                           overview=(result.lumped_mode_set(), folder / "lumped_modes_iso.png"))
+    if overview is None:
+        overview = submit_lumped_overview(result.lumped_mode_set(), stage, pool=pool,
+                                          opaque=opaque)
+    pending = submit_modes(pool, shown, stage / "modes", views=render.VIEWS, gif=gif,
+                           opaque=opaque, overview=overview)
     return pending, shown
 
 

@@ -133,6 +133,23 @@ def test_lumped_mode_set_is_the_rigid_motion_of_each_lumped_mode(box_model):
     np.testing.assert_allclose(proj.q, result.lumped_modes.shapes, atol=1e-12)
 
 
+def test_lumped_modes_are_handed_on_before_the_fe_eigen_solve(box_model, monkeypatch):
+    # A run draws the lumped overview while the FE modes are solved: the callback gets
+    # the same mode set as the finished cross-check (bitwise: the same computation),
+    # and it comes before the first FE eigen-solve.
+    events = []
+    solve = pipeline.fe_modes
+    monkeypatch.setattr(pipeline, "fe_modes",
+                        lambda *a, **k: (events.append("fe"), solve(*a, **k))[1])
+    result = pipeline.analyse(box_model,
+                              lumped_ready=lambda ms: events.append(("lumped", ms)))
+    assert [e if e == "fe" else e[0] for e in events][:2] == ["lumped", "fe"]
+    early, late = events[0][1], result.lumped_mode_set()
+    np.testing.assert_array_equal(early.displacements, late.displacements)
+    np.testing.assert_array_equal(early.frequencies_hz, late.frequencies_hz)
+    assert early.labels == late.labels
+
+
 def test_mode_search_doubles_until_every_lumped_mode_is_paired(make_box, monkeypatch):
     # The box's sixth mount mode is FE mode 18 (panel modes come first): starting from 4
     # modes the search must double 4 -> 8 -> 16 -> 32 and then stop.
