@@ -154,17 +154,16 @@ def _unit_mode(u: np.ndarray) -> np.ndarray:
     return u / peak if peak > 0.0 else u
 
 
-def _draw(pv, plotter, modes: ModeSet, i: int, view: str, edges, *, phase: float = 1.0,
-          font_size: int = 14, opaque: bool = False, triad: bool = True) -> None:
-    """Add the undeformed outline, the deformed cab, the markers, the triad and the title
-    of mode ``i`` to the active renderer."""
+def _draw(pv, plotter, modes: ModeSet, i: int, view: str, *, phase: float = 1.0,
+          font_size: int = 14, triad: bool = True) -> None:
+    """Add the deformed cab, the markers, the triad and the title of mode ``i`` to the
+    active renderer (over the undeformed cab, drawn by the caller)."""
     from cabdyn import scene
 
     pts = np.asarray(modes.points, dtype=float)
     u = _unit_mode(np.asarray(modes.displacements[i], dtype=float))
     (position, focal, up), scale = view_camera(pts, modes.axes, view)
     diag = 2.0 * scale / 1.05
-    scene.add_undeformed(plotter, pv, pts, modes.cells, edges, opaque=opaque)
     deformed = scene.grid(pv, pts + phase * AMPLITUDE * diag * u, modes.cells)
     deformed.point_data["|u|"] = np.linalg.norm(u, axis=1)
     plotter.add_mesh(deformed, scalars="|u|", cmap="viridis", clim=(0.0, 1.0), line_width=3,
@@ -212,12 +211,23 @@ _WARM_UP = ModeSet(points=np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]
                    markers=Markers(mounts=(("m", np.zeros(3)),)))
 
 
+def _same_mesh(a: ModeSet, b: ModeSet) -> bool:
+    """Whether two mode sets draw the same undeformed cab (points and cells)."""
+    if a.points is b.points and a.cells is b.cells:
+        return True
+    return (np.array_equal(a.points, b.points) and len(a.cells) == len(b.cells)
+            and all(ka == kb and np.array_equal(ca, cb)
+                    for (ka, ca), (kb, cb) in zip(a.cells, b.cells)))
+
+
 class Canvas:
     """One off-screen VTK window reused for many images of the same size.
 
-    Every image starts from an empty scene with the same camera settings, so
-    the pixels depend only on what is drawn, not on the images before.
-    Use as a context manager.
+    The undeformed cab (translucent walls and outline) stays in the scene for every
+    image of the same mesh; everything else (deformed cab, colour bar, markers, triad,
+    texts) is removed after each image and the camera is set anew, so the pixels
+    depend only on what is drawn, not on the images before: an image equals the one
+    a fresh window draws (tested).  Use as a context manager.
 
     Parameters
     ----------
@@ -241,7 +251,7 @@ class Canvas:
         self.opaque = opaque
         self.triad = triad
         self._warm = False
-        self._edges: tuple[int, list] | None = None
+        self._base: tuple[ModeSet, list] | None = None  # (mode set, its undeformed actors)
 
     def __enter__(self) -> Canvas:
         return self
@@ -253,13 +263,20 @@ class Canvas:
         """Release the window."""
         self.plotter.close()
 
-    def _outline(self, modes: ModeSet) -> list:
-        """The undeformed outline of ``modes``' mesh, computed once per mesh."""
-        from cabdyn.scene import outline
+    def _undeformed(self, modes: ModeSet) -> list:
+        """The undeformed cab of ``modes``' mesh in the scene (its actors), built once per
+        mesh: walls and outline are kept while the images show the same mesh."""
+        from cabdyn.scene import add_undeformed, outline
 
-        if self._edges is None or self._edges[0] is not modes.points:
-            self._edges = (modes.points, outline(self.pv, modes.points, modes.cells))
-        return self._edges[1]
+        if self._base is not None and _same_mesh(self._base[0], modes):
+            return self._base[1]
+        pl = self.plotter
+        pl.clear_actors()
+        pts = np.asarray(modes.points, dtype=float)
+        add_undeformed(pl, self.pv, pts, modes.cells, outline(self.pv, pts, modes.cells),
+                       opaque=self.opaque)
+        self._base = (modes, list(pl.renderer.actors.values()))
+        return self._base[1]
 
     def image(self, modes: ModeSet, i: int, view: str, phase: float = 1.0,
               font_size: int = 14) -> np.ndarray:
@@ -270,11 +287,14 @@ class Canvas:
         pl = self.plotter
         pl.suppress_rendering = True  # one render per image, not one per actor
         try:
-            pl.clear_actors()
+            base = self._undeformed(modes)
+            for actor in [a for a in pl.renderer.actors.values()
+                          if not any(a is b for b in base)]:
+                pl.remove_actor(actor, render=False)
             for name in list(pl.scalar_bars.keys()):
-                pl.remove_scalar_bar(name)
-            _draw(self.pv, pl, modes, i, view, self._outline(modes), phase=phase,
-                  font_size=font_size, opaque=self.opaque, triad=self.triad)
+                pl.remove_scalar_bar(name, render=False)
+            _draw(self.pv, pl, modes, i, view, phase=phase, font_size=font_size,
+                  triad=self.triad)
         finally:
             pl.suppress_rendering = False
         pl.render()

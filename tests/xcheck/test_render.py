@@ -47,6 +47,28 @@ def test_same_input_gives_identical_png_bytes(modes, tmp_path):
     assert a.read_bytes() == b.read_bytes()
 
 
+def test_kept_undeformed_cab_draws_what_a_fresh_window_draws(modes):
+    # The canvas keeps the undeformed cab while the mesh stays the same and rebuilds it
+    # when the mesh changes: images of the same mode after other modes, another view
+    # and another mesh equal those of fresh windows, pixel for pixel.
+    import dataclasses
+
+    other = dataclasses.replace(modes, points=np.asarray(modes.points) * [1.0, 1.3, 0.8])
+    fresh = {}
+    for ms, key in ((modes, "a"), (other, "b")):
+        with render.Canvas() as canvas:
+            fresh[key] = canvas.image(ms, 1, "iso")
+    with render.Canvas() as canvas:
+        canvas.image(modes, 0, "side")
+        got_a = canvas.image(modes, 1, "iso")
+        got_b = canvas.image(other, 1, "iso")
+        again_a = canvas.image(modes, 1, "iso")
+    np.testing.assert_array_equal(got_a, fresh["a"])
+    np.testing.assert_array_equal(got_b, fresh["b"])
+    np.testing.assert_array_equal(again_a, fresh["a"])
+    assert np.any(fresh["a"] != fresh["b"])  # the two meshes do draw differently
+
+
 def test_views_differ_and_the_deformation_shows(modes, tmp_path):
     with render.Canvas() as canvas:
         front = canvas.image(modes, 1, "front")
