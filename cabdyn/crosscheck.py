@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linear_sum_assignment
 
 from cabdyn.core.correlation import (
     columns,
@@ -166,6 +165,8 @@ def pair_modes(
     eligible = np.flatnonzero(np.asarray(rigid_fraction) > threshold)
     if eligible.size == 0:
         return ()
+    from scipy.optimize import linear_sum_assignment  # deferred: 0.3 s of import
+
     rows, cols = linear_sum_assignment(-criterion[:, eligible])
     pairs = []
     for i, jj in zip(rows, cols):

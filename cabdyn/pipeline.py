@@ -572,7 +572,7 @@ def run(
 
     from cabdyn.inputs import run_inputs
     from cabdyn.renderpool import DEFAULT_WORKERS, Pending, RenderPool
-    from cabdyn.runfiles import submit_lumped_overview
+    from cabdyn.runfiles import preload_charts, submit_lumped_overview
     from cabdyn.thesis import is_thesis_model
 
     path = builtin_fe_model_path() if source is None else Path(source)
@@ -585,6 +585,7 @@ def run(
         def lumped_ready(modes: ModeSet) -> None:
             overview.items.extend(
                 submit_lumped_overview(modes, stage, pool=pool, opaque=opaque).items)
+            preload_charts()
 
         try:
             result = analyse(load_model(path, units), stiffness_scale=stiffness_scale,

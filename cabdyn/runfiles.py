@@ -10,6 +10,7 @@ path fails first).  The heavy modules (matplotlib, pyvista) load lazily.
 
 from __future__ import annotations
 
+import threading
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,6 +110,32 @@ def write_outputs(
 
 #: The lumped modes' overview sheet of a run, relative to its output directory.
 LUMPED_OVERVIEW = Path("modes") / "lumped_modes_iso.png"
+
+
+def preload_charts() -> threading.Thread:
+    """Import the cross-check's assignment solver (``scipy.optimize``) and matplotlib's
+    figure and Agg canvas in a background thread.
+
+    A run starts it before the FE eigen-solve: the solver's factorisations and
+    solves release the interpreter lock and the render worker waits for the modes
+    then, so the imports (about 0.3 + 0.6 s of CPU) take time no one else is using
+    instead of delaying the cross-check and the charts after the solve.  Those import
+    the modules as usual (waiting for this import if it is still running); an import
+    error is theirs to report, so it is not reported here.
+    """
+    def load() -> None:
+        import importlib
+
+        try:  # in the order the run needs them
+            for name in ("scipy.optimize", "matplotlib.figure",
+                         "matplotlib.backends.backend_agg"):
+                importlib.import_module(name)
+        except ImportError:  # the run's own import raises it where it is handled
+            pass
+
+    thread = threading.Thread(target=load, name="cabdyn-preload-charts", daemon=True)
+    thread.start()
+    return thread
 
 
 def submit_lumped_overview(modes: ModeSet, stage: Path, *, pool: RenderPool | None = None,

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
 from cabdyn.core.correlation import weighted_mac
 
@@ -133,6 +132,8 @@ def _conjugates(lam: np.ndarray, upper: np.ndarray, partner: np.ndarray) -> bool
 def _complete(mac: np.ndarray, wholes: list[int], upper: np.ndarray,
               halves: list[int], real: np.ndarray) -> tuple[float, list[np.ndarray]]:
     """Total MAC and root groups of one choice of the modes that take real roots."""
+    from scipy.optimize import linear_sum_assignment  # deferred: 0.3 s of import
+
     groups: list[list[int]] = [[] for _ in range(mac.shape[0])]
     score = 0.0
     if upper.size:

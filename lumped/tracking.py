@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 #: Below this weighted MAC with its baseline mode a tracked mode has changed shape.
 MIN_TRACK_MAC = 0.5
@@ -74,6 +73,8 @@ def track(M: np.ndarray, shapes: np.ndarray, frequencies_hz: np.ndarray,
     nb = np.einsum("ik,vij,jk->vk", base, M, base)
     nv = np.einsum("vij,vij->vj", shapes, Mphi)
     mac = num / (nb[:, :, None] * nv[:, None, :])
+    from scipy.optimize import linear_sum_assignment  # deferred: 0.3 s of import
+
     order = np.empty(frequencies_hz.shape, dtype=int)
     for v in range(len(mac)):
         rows, cols = linear_sum_assignment(-mac[v])
