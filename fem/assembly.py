@@ -9,11 +9,12 @@ mesh with new thicknesses or moduli needs.
 
 When the DOF map is the usual node-major 6-per-node map
 (:func:`cabdyn.fem.dofs.element_dofs`), the sort runs over node pairs (36 times fewer
-keys); the duplicate 6 x 6 blocks are summed by a precomputed sparse 0/1
-operator and scattered into CSR order by a precomputed permutation.  Any other
-DOF map uses the scalar path (sort of all triplets, then ``np.add.reduceat``).
-Measured on 65 536 quadrilaterals with 24 x 24 matrices (37.7 M triplets,
-21.3 M stored entries, 2 shared cores): structure 0.5-1.8 s, each assembly 0.3-0.7 s.
+keys), and each assembly is one product of a precomputed sparse 0/1 operator with the
+element matrices viewed as rows of 6 (one element row against one node's 6 columns,
+contiguous in memory and in the CSR row alike): no copy of the element matrices, and
+the product's rows are the CSR data in order.  Duplicates are summed in element order,
+as before.  Any other DOF map uses the scalar path (sort of all triplets, then
+``np.add.reduceat``).  Timings: docs/performance.md.
 """
 
 from __future__ import annotations
@@ -101,39 +102,64 @@ class Assembler:
         rows, cols = np.divmod(unique, n)
         counts = np.bincount(rows, minlength=n)
         if self.blocked:
-            self._init_blocked(rows, cols, counts, keys.size)
+            self._init_blocked(rows, cols, counts)
             return
         idx = _index_dtype(max(unique.size, n + 1))
         self._indices = cols.astype(idx)
         self._indptr = np.zeros(n + 1, dtype=idx)
         np.cumsum(counts, out=self._indptr[1:])
 
-    def _init_blocked(
-        self, rows: np.ndarray, cols: np.ndarray, counts: np.ndarray, n_triplets: int
-    ) -> None:
-        """Block summation operator and the BSR-to-CSR data permutation."""
+    def _init_blocked(self, rows: np.ndarray, cols: np.ndarray, counts: np.ndarray) -> None:
+        """The segment summation operator and the CSR index arrays.
+
+        A *segment* is one local DOF row of an element restricted to one of its nodes'
+        6 columns: ``values[e, 6 a + p, 6 b : 6 b + 6]``, contiguous in memory, so the
+        element matrices are a ``(n_el * 6k * k, 6)`` array of segments without a copy.
+        In the CSR matrix the 6 columns of one node are contiguous too: CSR row
+        ``6 i + p`` holds, for each block ``(i, j)`` of block row ``i`` (sorted ``j``),
+        the 6 entries of columns ``6 j .. 6 j + 5``.  So the CSR data is a
+        ``(6 n_blocks, 6)`` array of target segments, ordered by block row ``i``, then
+        ``p``, then the block's rank ``r`` in its row: target ``6 ptr_i + p count_i + r``.
+        ``self._sum`` is the 0/1 matrix that adds each element segment into its target;
+        its rows list the sources in element order (the stable sort), the order the
+        duplicates were always summed in.
+        """
         b = _BLOCK
         n_blocks = rows.size
-        idx = _index_dtype(max(n_blocks, n_triplets) + 1)
-        sum_ptr = np.append(self._starts, n_triplets).astype(idx)
-        self._sum = sp.csr_matrix(
-            (np.ones(n_triplets), self._perm.astype(idx), sum_ptr), shape=(n_blocks, n_triplets)
-        )
+        n_pairs = self._perm.size  # (element, node a, node b) triplets of node pairs
+        k = self.n_local // b
         block_ptr = np.zeros(counts.size + 1, dtype=np.int64)
         np.cumsum(counts, out=block_ptr[1:])
-        # CSR order: block row i, then row p of the 6 x 6 block, then the row's
-        # blocks r (sorted columns), then q; one "segment" per (i, p, r)
-        seg_row = np.repeat(np.arange(counts.size), b * counts)
-        seg_start = np.repeat(b * block_ptr[:-1], b * counts)
-        k = np.arange(b * n_blocks) - seg_start
-        row_count = counts[seg_row]
-        p, r = np.divmod(k, row_count)
-        block = block_ptr[seg_row] + r
+        rank = np.arange(n_blocks) - block_ptr[rows]
+        # target segment of block u, lane p: (n_blocks, 6)
+        target = (b * block_ptr[rows] + rank)[:, None] + counts[rows][:, None] * np.arange(b)
+        run_len = np.diff(np.append(self._starts, n_pairs))
+        seg_ptr = np.zeros(b * n_blocks + 1, dtype=np.int64)
+        seg_ptr[1:][target] = run_len[:, None]
+        np.cumsum(seg_ptr, out=seg_ptr)
+        # sorted pair s (run u, offset o in the run) with lane p sits at seg_ptr[t(u, p)] + o
+        idx = _index_dtype(max(self.n_elements * self.n_local * k, n_pairs * b) + 1)
+        run = np.repeat(np.arange(n_blocks, dtype=idx), run_len)
+        position = seg_ptr.astype(idx)[target][run]
+        position += (np.arange(n_pairs, dtype=idx) - self._starts[run])[:, None]
+        # its source segment (e, 6 a + p, b) in the (n_el * 6k * k, 6) view of the values:
+        # (e * 6k + 6 a + p) * k + b = pair_base + p k with pair_base from (e, a, b)
+        element, pair = np.divmod(self._perm.astype(idx), k * k)
+        node_a, node_b = np.divmod(pair, k)
+        pair_base = (element * k + node_a) * (b * k) + node_b
+        src = np.empty(n_pairs * b, dtype=idx)
+        src[position.reshape(-1)] = (pair_base[:, None] + k * np.arange(b, dtype=idx)).reshape(-1)
+        self._sum = sp.csr_matrix(
+            (np.ones(src.size), src, seg_ptr.astype(idx)),
+            shape=(b * n_blocks, self.n_elements * self.n_local * k),
+        )
         nnz_idx = _index_dtype(b * b * n_blocks + 1)
-        self._csr_perm = _add_lanes((b * b * block + b * p).astype(nnz_idx))
-        self._indices = _add_lanes((b * cols[block]).astype(nnz_idx))
-        row_starts = b * b * block_ptr[:-1, None] + np.arange(b) * (b * counts)[:, None]
-        self._indptr = np.append(row_starts.ravel(), b * b * n_blocks).astype(nnz_idx)
+        seg_col = np.empty(b * n_blocks, dtype=nnz_idx)
+        seg_col[target] = (b * cols)[:, None]
+        self._indices = _add_lanes(seg_col)
+        row_len = np.repeat(b * counts, b)
+        self._indptr = np.zeros(row_len.size + 1, dtype=nnz_idx)
+        np.cumsum(row_len, out=self._indptr[1:])
         del self._perm, self._starts
 
     @property
@@ -166,10 +192,8 @@ class Assembler:
         if not self.blocked:
             data = np.add.reduceat(values.reshape(-1)[self._perm], self._starts)
             return self._csr(data, shape)
-        k = self.n_local // _BLOCK
-        blocks = values.reshape(self.n_elements, k, _BLOCK, k, _BLOCK).transpose(0, 1, 3, 2, 4)
-        block_sums = self._sum @ blocks.reshape(-1, _BLOCK * _BLOCK)
-        data = block_sums.reshape(-1)[self._csr_perm]
+        segments = values.reshape(-1, _BLOCK)  # (n_el * nd * nd / 6, 6), a view
+        data = (self._sum @ segments).reshape(-1)
         return self._csr(data, shape)
 
     def _csr(self, data: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:

@@ -40,11 +40,11 @@ from collections.abc import Callable
 import numpy as np
 
 from cabdyn.fem.elements.shell_frame import (
+    blocks_to_global,
+    local_blocks,
     quad_frame,
-    scatter_local,
-    to_global,
     tri_frame,
-    warp_correction,
+    warp_blocks,
 )
 from cabdyn.fem.elements.shell_geometry import check_shell_geometry, shell_area, warp_ratio
 from cabdyn.fem.elements.shell_quad import mitc4_plate, quad_membrane, quad_shape_integrals
@@ -103,18 +103,18 @@ def _quad_k(xyz: np.ndarray, t: np.ndarray, E: np.ndarray, nu: np.ndarray, G: np
             drilling: float, out: np.ndarray) -> np.ndarray:
     rot, local, height = quad_frame(xyz)
     plate = mitc4_plate(local, t, E, nu, G)
-    kl = scatter_local(quad_membrane(local, t, E, nu, drilling), plate, 4)
+    kl = local_blocks(quad_membrane(local, t, E, nu, drilling), plate, 4)
     if np.any(height):
-        kl = warp_correction(kl, height)
-    return to_global(kl, rot, out=out)
+        warp_blocks(kl, height)
+    return blocks_to_global(kl, rot, out=out)
 
 
 def _tri_k(xyz: np.ndarray, t: np.ndarray, E: np.ndarray, nu: np.ndarray, G: np.ndarray,
            drilling: float, alpha: float, out: np.ndarray) -> np.ndarray:
     rot, local = tri_frame(xyz)
     plate = mitc3_plate(local, t, E, nu, G, alpha)
-    kl = scatter_local(allman_membrane(local, t, E, nu, drilling), plate, 3)
-    return to_global(kl, rot, out=out)
+    kl = local_blocks(allman_membrane(local, t, E, nu, drilling), plate, 3)
+    return blocks_to_global(kl, rot, out=out)
 
 
 def _density_blocks(t: np.ndarray, rho: np.ndarray, nsm: np.ndarray | float = 0.0
@@ -129,12 +129,25 @@ def _density_blocks(t: np.ndarray, rho: np.ndarray, nsm: np.ndarray | float = 0.
 
 
 def _consistent(shape_int: np.ndarray, dens: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``S[a, b] diag(dens)`` in every nodal block, written into ``out`` ``(n, 6k, 6k)``."""
+    """``S[a, b] diag(dens)`` in every nodal block, written into ``out`` ``(n, 6k, 6k)``.
+
+    One broadcast product over all ``36 k^2`` entries (the zeros included), so every
+    entry of ``out`` is written once.
+    """
     n, k, _ = shape_int.shape
-    view = out.reshape(n, k, 6, k, 6)
-    view[...] = 0.0
-    for d in range(6):  # the nonzeros: the diagonal of each 6 x 6 nodal block
-        np.multiply(shape_int, dens[:, d, None, None], out=view[:, :, d, :, d])
+    diag = dens[:, :, None] * np.eye(6)  # (n, 6, 6) diagonal nodal blocks
+    np.multiply(shape_int[:, :, None, :, None], diag[:, None, :, None, :],
+                out=out.reshape(n, k, 6, k, 6))
+    return out
+
+
+def _consistent_blocks(shape_int: np.ndarray, dens: np.ndarray) -> np.ndarray:
+    """:func:`_consistent` in the block layout of :func:`local_blocks`."""
+    n, k, _ = shape_int.shape
+    out = np.zeros((n, k, k, 2, 2, 3, 3))
+    for g in range(2):
+        for i in range(3):
+            np.multiply(shape_int, dens[:, 3 * g + i, None, None], out=out[..., g, g, i, i])
     return out
 
 
@@ -158,8 +171,8 @@ def _quad_m(xyz: np.ndarray, t: np.ndarray, rho: np.ndarray, lumped: bool,
     # links of a warped element are applied (in local axes).
     if not np.any(height):
         return _consistent(s, dens, out)
-    m = _consistent(s, dens, np.empty_like(out))
-    return to_global(warp_correction(m, height), rot, out=out)
+    m = warp_blocks(_consistent_blocks(s, dens), height)
+    return blocks_to_global(m, rot, out=out)
 
 
 def _tri_m(xyz: np.ndarray, t: np.ndarray, rho: np.ndarray, lumped: bool,

@@ -160,3 +160,96 @@ def scatter_local(membrane: np.ndarray, plate: np.ndarray, nodes: int) -> np.nda
     view[:, :, 5, :, 5] = mem[:, :, 2, :, 2]
     view[:, :, 2:5, :, 2:5] = plate.reshape(n, k, 3, k, 3)
     return out
+
+
+# Block layout.  The kernels build local element matrices as ``(n, k, k, 2, 2, 3, 3)``
+# arrays: node pair ``(a, b)``, then translation/rotation group ``(s, s')`` (0: ``u, v, w``,
+# 1: ``theta_x, theta_y, theta_z``), then the 3 x 3 block ``(i, j)``.  Every 3 x 3 block
+# rotates with the same ``R``, so the rotation of all of them is one batched product with
+# ``R (x) R`` per element instead of two products per group of three rows or columns.
+
+
+def local_blocks(membrane: np.ndarray, plate: np.ndarray, nodes: int) -> np.ndarray:
+    """:func:`scatter_local` in block layout: ``(n, k, k, 2, 2, 3, 3)``.
+
+    Local slots: membrane ``(u, v, theta_z)`` -> ``(0, 0), (0, 1), (1, 2)``, plate
+    ``(w, theta_x, theta_y)`` -> ``(0, 2), (1, 0), (1, 1)`` as ``(group, component)``.
+    """
+    n, k = membrane.shape[0], nodes
+    out = np.zeros((n, k, k, 2, 2, 3, 3))
+    mem = membrane.reshape(n, k, 3, k, 3).transpose(0, 1, 3, 2, 4)  # (n, a, b, 3, 3)
+    plt = plate.reshape(n, k, 3, k, 3).transpose(0, 1, 3, 2, 4)
+    out[:, :, :, 0, 0, 0:2, 0:2] = mem[..., 0:2, 0:2]  # uv-uv
+    out[:, :, :, 0, 1, 0:2, 2] = mem[..., 0:2, 2]  # uv-theta_z
+    out[:, :, :, 1, 0, 2, 0:2] = mem[..., 2, 0:2]  # theta_z-uv
+    out[:, :, :, 1, 1, 2, 2] = mem[..., 2, 2]  # theta_z-theta_z
+    out[:, :, :, 0, 0, 2, 2] = plt[..., 0, 0]  # w-w
+    out[:, :, :, 0, 1, 2, 0:2] = plt[..., 0, 1:3]  # w-theta_xy
+    out[:, :, :, 1, 0, 0:2, 2] = plt[..., 1:3, 0]  # theta_xy-w
+    out[:, :, :, 1, 1, 0:2, 0:2] = plt[..., 1:3, 1:3]  # theta_xy-theta_xy
+    return out
+
+
+def node_blocks(mat: np.ndarray) -> np.ndarray:
+    """Node-major ``(n, 6k, 6k)`` matrices as a block-layout copy ``(n, k, k, 2, 2, 3, 3)``."""
+    n, size, _ = mat.shape
+    k = size // 6
+    view = mat.reshape(n, k, 2, 3, k, 2, 3).transpose(0, 1, 4, 2, 5, 3, 6)
+    return np.ascontiguousarray(view)
+
+
+def warp_blocks(blocks: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """:func:`warp_correction` ``W^T A W`` on block-layout matrices, in place.
+
+    ``W``: ``u_p = u - h theta_y``, ``v_p = v + h theta_x`` at each node.  The right
+    factor changes the rotation columns from the translation columns, the left one the
+    rotation rows from the translation rows, so both steps can run in place.
+
+    Parameters
+    ----------
+    blocks : (n, k, k, 2, 2, 3, 3) float
+    height : (n, k) float [m]
+
+    Returns
+    -------
+    ``blocks``
+    """
+    h = height[:, None, :, None, None]  # node b of the columns
+    blocks[:, :, :, :, 1, :, 1] -= h * blocks[:, :, :, :, 0, :, 0]  # theta_y col -= h u col
+    blocks[:, :, :, :, 1, :, 0] += h * blocks[:, :, :, :, 0, :, 1]  # theta_x col += h v col
+    h = height[:, :, None, None, None]  # node a of the rows
+    blocks[:, :, :, 1, :, 1, :] -= h * blocks[:, :, :, 0, :, 0, :]
+    blocks[:, :, :, 1, :, 0, :] += h * blocks[:, :, :, 0, :, 1, :]
+    return blocks
+
+
+def blocks_to_global(blocks: np.ndarray, rot: np.ndarray, out: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """Rotate block-layout local matrices to global axes, node-major: ``T^T A T``.
+
+    Every 3 x 3 block ``X`` becomes ``R^T X R``, i.e. ``vec(X) (R (x) R)`` with
+    ``(R (x) R)[(k, l), (i, j)] = R[k, i] R[l, j]``: one ``(4 k^2, 9) @ (9, 9)`` product per
+    element, then one strided copy into node-major order.
+
+    Parameters
+    ----------
+    blocks : (n, k, k, 2, 2, 3, 3) float
+    rot : (n, 3, 3) float
+        Rows ``e1, e2, e3`` (local = ``rot @ global``).
+    out : (n, 6k, 6k) float, optional
+        C-contiguous array to write into.
+
+    Returns
+    -------
+    (n, 6k, 6k) float
+        ``out`` when given.
+    """
+    n, k = blocks.shape[0], blocks.shape[1]
+    if out is None:
+        out = np.empty((n, 6 * k, 6 * k))
+    kron = (rot[:, :, None, :, None] * rot[:, None, :, None, :]).reshape(n, 9, 9)
+    glob = np.matmul(blocks.reshape(n, 4 * k * k, 9), kron)
+    # (n, a, b, s, s', i, j) -> (n, a, s, i, b, s', j)
+    np.copyto(out.reshape(n, k, 2, 3, k, 2, 3),
+              glob.reshape(n, k, k, 2, 2, 3, 3).transpose(0, 1, 3, 5, 2, 4, 6))
+    return out

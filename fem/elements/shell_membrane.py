@@ -83,6 +83,36 @@ def plate_bending(E: np.ndarray, nu: np.ndarray, thickness: np.ndarray) -> np.nd
     return plane_stress(E, nu) * (thickness**3 / 12.0)[:, None, None]
 
 
+def apply_d(d: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``D B_q`` at every point, component-major rows ``(n, s, q, m)``.
+
+    ``d : (n, s, s)`` is the same at all ``q`` points of an element, so with the strain
+    component first the product is one ``(s, s) @ (s, q m)`` product per element (a
+    batched product per point would be ``n q`` tiny matrix products).
+    """
+    n, s, q, m = b.shape
+    return np.matmul(d, b.reshape(n, s, q * m)).reshape(n, s, q, m)
+
+
+def stacked_gram(terms: list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]) -> np.ndarray:
+    """Sum of weighted Gram terms ``(b, d, wdet)`` as one batched matrix product.
+
+    Each term is ``sum_q wdet_q B_q^T D B_q`` with component-major rows ``b : (n, s, q, m)``
+    (strain component first), ``d : (n, s, s)`` or ``None`` (identity), ``wdet : (n, q)``.
+    The rows of all terms are stacked: the sum is ``L^T R`` with ``L`` the rows times their
+    weights and ``R`` the rows times ``D``, one ``(m, rows) @ (rows, m)`` product per
+    element.
+    """
+    lefts, rights = [], []
+    for b, d, wdet in terms:
+        n, s, q, m = b.shape
+        lefts.append((b * wdet[:, None, :, None]).reshape(n, s * q, m))
+        rights.append((b if d is None else apply_d(d, b)).reshape(n, s * q, m))
+    left = lefts[0] if len(lefts) == 1 else np.concatenate(lefts, axis=1)
+    right = rights[0] if len(rights) == 1 else np.concatenate(rights, axis=1)
+    return np.matmul(left.transpose(0, 2, 1), right)
+
+
 def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.ndarray:
     """``sum_q wdet_q B_q^T D B_q`` as one batched matrix product.
 
@@ -99,20 +129,50 @@ def weighted_gram(b: np.ndarray, d: np.ndarray | None, wdet: np.ndarray) -> np.n
     -------
     (n, m, m) float
     """
-    n, q, s, m = b.shape
-    db = b if d is None else np.matmul(d[:, None], b)
-    left = (b * wdet[:, :, None, None]).reshape(n, q * s, m)
-    return np.matmul(left.transpose(0, 2, 1), db.reshape(n, q * s, m))
+    return stacked_gram([(np.ascontiguousarray(b.transpose(0, 2, 1, 3)), d, wdet)])
 
 
-def _edge_derivatives(
+def edge_derivatives(
     edge_grad: np.ndarray, au: np.ndarray, av: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``du/dx, du/dy, dv/dx, dv/dy`` of the edge modes per nodal rotation, ``(n, q, k)``."""
+    """``du/dx, du/dy, dv/dx, dv/dy`` of the edge modes per nodal rotation, ``(n, q, k)``.
+
+    """
     gx, gy = edge_grad[..., 0], edge_grad[..., 1]
     ux, uy = np.matmul(gx, au), np.matmul(gy, au)
     vx, vy = np.matmul(gx, av), np.matmul(gy, av)
     return ux, uy, vx, vy
+
+
+def membrane_rows(
+    grad: np.ndarray, ux: np.ndarray, uy: np.ndarray, vx: np.ndarray, vy: np.ndarray
+) -> np.ndarray:
+    """Plane strain-displacement rows ``(n, 3, q, 3k)`` on ``(u, v, omega)`` per node.
+
+    ``(eps_xx, eps_yy, gamma_xy)`` of the nodal field (``grad``) plus the edge modes
+    (their derivatives per nodal rotation, from :func:`edge_derivatives`).
+    """
+    n, q, k, _ = grad.shape
+    b = np.zeros((n, 3, q, k, 3))  # component-major: (eps_xx, eps_yy, gamma_xy) first
+    b[:, 0, :, :, 0] = grad[..., 0]
+    b[:, 0, :, :, 2] = ux
+    b[:, 1, :, :, 1] = grad[..., 1]
+    b[:, 1, :, :, 2] = vy
+    b[:, 2, :, :, 0] = grad[..., 1]
+    b[:, 2, :, :, 1] = grad[..., 0]
+    b[:, 2, :, :, 2] = uy + vx
+    return b.reshape(n, 3, q, 3 * k)
+
+
+def drilling_rows(shape: np.ndarray, grad: np.ndarray, uy: np.ndarray, vx: np.ndarray
+                  ) -> np.ndarray:
+    """Hughes-Brezzi constraint rows ``skew(grad u) - omega``, ``(n, 1, q, 3k)``."""
+    n, q, k = shape.shape
+    p = np.empty((n, q, k, 3))
+    p[..., 0] = -0.5 * grad[..., 1]
+    p[..., 1] = 0.5 * grad[..., 0]
+    p[..., 2] = 0.5 * (vx - uy) - shape
+    return p.reshape(n, 1, q, 3 * k)
 
 
 def membrane_strain_stiffness(
@@ -144,19 +204,9 @@ def membrane_strain_stiffness(
     -------
     (n, 3k, 3k) float [N/m]
     """
-    n, q, k, _ = grad.shape
-    ux, uy, vx, vy = _edge_derivatives(edge_grad, au, av)
-    b = np.zeros((n, q, 3, k, 3))
-    b[:, :, 0, :, 0] = grad[..., 0]
-    b[:, :, 0, :, 2] = ux
-    b[:, :, 1, :, 1] = grad[..., 1]
-    b[:, :, 1, :, 2] = vy
-    b[:, :, 2, :, 0] = grad[..., 1]
-    b[:, :, 2, :, 1] = grad[..., 0]
-    b[:, :, 2, :, 2] = uy + vx
-    b = b.reshape(n, q, 3, 3 * k)
+    b = membrane_rows(grad, *edge_derivatives(edge_grad, au, av))
     dt = plane_stress(E, nu) * thickness[:, None, None]
-    return weighted_gram(b, dt, wdet)
+    return stacked_gram([(b, dt, wdet)])
 
 
 def drilling_penalty(
@@ -178,11 +228,5 @@ def drilling_penalty(
     -------
     (n, 3k, 3k) float [N/m]
     """
-    n, q, k = shape.shape
-    _, uy, vx, _ = _edge_derivatives(edge_grad, au, av)
-    p = np.empty((n, q, k, 3))
-    p[..., 0] = -0.5 * grad[..., 1]
-    p[..., 1] = 0.5 * grad[..., 0]
-    p[..., 2] = 0.5 * (vx - uy) - shape
-    p = p.reshape(n, q, 3 * k)
-    return weighted_gram(p[:, :, None, :], None, wdet * gamma_t[:, None])
+    _, uy, vx, _ = edge_derivatives(edge_grad, au, av)
+    return stacked_gram([(drilling_rows(shape, grad, uy, vx), None, wdet * gamma_t[:, None])])
