@@ -428,12 +428,16 @@ def test_plate_modes_with_the_grouped_ordering_match_lapack(monkeypatch) -> None
                         lambda q, g: orderings.append(q.shape[0]) or real(q, g))
     res = solve_modes(K, M, 8, fixed)
     free = np.setdiff1d(np.arange(K.shape[0]), fixed)
-    lam = sla.eigh(K[free][:, free].toarray(), M[free][:, free].toarray(), eigvals_only=True)
+    Kd, Md = K[free][:, free].toarray(), M[free][:, free].toarray()
+    _, X = sla.eigh(Kd, Md, subset_by_index=(0, 7))
     # 11 x 10 free nodes, each split into membrane and bending groups
     assert orderings == [2 * 110]
-    # LAPACK's dense generalized solve itself is good to a few 1e-9 here (cond K ~3e7,
-    # cond M ~2e6; the solve on the DOF-graph ordering differs from it by 2.7e-9 as well)
-    np.testing.assert_allclose(res.eigenvalues, lam[:8], rtol=1e-8)
+    # LAPACK's dense generalized eigenvalues are only good to a few 1e-8 here (cond K
+    # ~3e7, cond M ~2e6: relative residual of its first pair 2.8e-7); the Rayleigh
+    # quotients of its vectors are accurate to the square of the vectors' error, and
+    # the sparse solve agrees with them to 1e-10 (measured 8e-11).
+    lam = np.einsum("ik,ij,jk->k", X, Kd, X) / np.einsum("ik,ij,jk->k", X, Md, X)
+    np.testing.assert_allclose(res.eigenvalues, lam, rtol=1e-9)
     assert res.sturm.passed
     import cabdyn.fem.modal
     import cabdyn.fem.pencil
