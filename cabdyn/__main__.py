@@ -1,7 +1,5 @@
 """``python -m cabdyn`` runs the command line."""
 
-import sys
+from cabdyn.cli import console
 
-from cabdyn.cli import main
-
-sys.exit(main())
+console()

@@ -9,6 +9,7 @@ Heavy imports happen inside the command handlers, so ``cabdyn --help`` is fast.
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import sys
@@ -100,5 +101,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+_EXIT_STATUS = [1]  # what the process ends with: 1 unless main returns or exits
+
+
+def _end_without_teardown() -> None:
+    """The last exit handler: flush the standard streams and end the process.
+
+    It runs after the interpreter has joined its threads and run every other exit
+    handler; what it skips is only the teardown of the loaded modules (0.2-0.3 s with
+    scipy and matplotlib loaded, measured), which a finished command does not need.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+            pass
+    os._exit(_EXIT_STATUS[0])
+
+
+def console() -> None:
+    """The ``cabdyn`` command (console script and ``python -m cabdyn``): :func:`main`,
+    ending with its status without the interpreter's module teardown."""
+    atexit.register(_end_without_teardown)  # registered first, so it runs last
+    try:
+        _EXIT_STATUS[0] = main()
+    except SystemExit as exc:  # argparse: usage errors, --help, --version
+        code = exc.code
+        _EXIT_STATUS[0] = code if isinstance(code, int) else 0 if code is None else 1
+        raise
+    sys.exit(_EXIT_STATUS[0])
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()

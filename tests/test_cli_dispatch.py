@@ -51,6 +51,35 @@ def test_closed_stdout_pipe_is_quiet() -> None:
     assert "Traceback" not in err and "BrokenPipeError" not in err
 
 
+def _console(body: str) -> subprocess.CompletedProcess:
+    """Run ``console()`` in a fresh interpreter with ``cabdyn.cli.main`` replaced."""
+    code = f"import atexit, sys\nimport cabdyn.cli as c\n{body}\nc.console()\n"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False, timeout=60)
+
+
+def test_console_ends_with_mains_status_after_every_exit_handler() -> None:
+    # The command skips only the module teardown: handlers registered while it ran
+    # still run (and print), buffered output is flushed, and the status is main's.
+    proc = _console("def main():\n"
+                    "    atexit.register(lambda: print('handler ran', file=sys.stderr))\n"
+                    "    sys.stdout.write('x' * 200000)\n"
+                    "    return 3\n"
+                    "c.main = main")
+    assert proc.returncode == 3
+    assert proc.stdout == "x" * 200000  # larger than any pipe buffer: all of it arrives
+    assert proc.stderr == "handler ran\n"
+
+
+def test_console_keeps_argparse_and_uncaught_error_statuses() -> None:
+    usage = _console("c.main = lambda: c.build_parser().parse_args(['fly'])")
+    assert usage.returncode == 2 and "invalid choice" in usage.stderr
+    version = _console("c.main = lambda: c.build_parser().parse_args(['--version'])")
+    assert version.returncode == 0 and version.stdout.startswith("cabdyn ")
+    bug = _console("c.main = lambda: 1 / 0")  # a bug, not a user mistake: Python's status
+    assert bug.returncode == 1 and "ZeroDivisionError" in bug.stderr
+
+
 def test_solver_failures_are_one_line_messages(monkeypatch, capsys):
     # a solver that runs out of memory or fails internally is not a traceback either
     from cabdyn import cli_lumped
