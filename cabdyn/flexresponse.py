@@ -65,6 +65,10 @@ FRAC_THRESHOLD = 0.9
 MAGNITUDE_THRESHOLD = 0.2
 #: Share of the largest band level below which a band is not compared.
 SIGNIFICANT = 1e-3
+#: Relative change of ``a_v`` or of an RMS at a point, between the modes up to the band's
+#: top and all the modes superposed, above which the response warns that its modes have
+#: not converged (:class:`ModeConvergence`).
+CONVERGENCE_RTOL = 1e-3
 #: Names a point may not take in the JSON report of ``cabdyn response``.
 RESERVED = ("model", "frequencies_hz", "dof_names", "weightings", "inputs", "method",
             "points", "frac", "departure_hz", "departure")
@@ -117,6 +121,58 @@ class PointComparison:
     H_lumped: np.ndarray
 
 
+@dataclass(frozen=True)
+class ModeConvergence:
+    """The response with the modes up to the band's top against all modes superposed.
+
+    Both from the same modes (one eigen-solve), each with its own residual correction:
+    what the modes above the top add beyond their static part.
+
+    Attributes
+    ----------
+    band_top_hz : float [Hz]
+    modes : int
+        All modes superposed.
+    modes_to_top : int
+        Those at or below ``band_top_hz``.
+    a_v_change : dict of str to float
+        Per point, ``|a_v(top) - a_v(all)| / a_v(all)``.
+    rms_change : dict of str to dict of str to float
+        Per point and DOF, the same for the RMS (0 where the RMS is 0).
+    largest : float
+        The largest of them.
+    """
+
+    band_top_hz: float
+    modes: int
+    modes_to_top: int
+    a_v_change: dict[str, float]
+    rms_change: dict[str, dict[str, float]]
+    largest: float
+
+    @property
+    def converged(self) -> bool:
+        """``largest`` is at most :data:`CONVERGENCE_RTOL`."""
+        return self.largest <= CONVERGENCE_RTOL
+
+    def note(self) -> str | None:
+        """The warning when not converged."""
+        if self.converged:
+            return None
+        return (f"the response may not have converged in its modes: the modes above the "
+                f"band's top ({self.band_top_hz:.4g} Hz) change a_v or an RMS at a point by "
+                f"{self.largest:.2g} (relative, more than {CONVERGENCE_RTOL:g}) beyond their "
+                f"static part ({self.modes_to_top} modes up to the top against all "
+                f"{self.modes}); compare with more modes (cabdyn response --modes N)")
+
+    def as_dict(self) -> dict:
+        """Plain data for ``results.json``."""
+        return {"band_top_hz": self.band_top_hz, "modes": self.modes,
+                "modes_to_band_top": self.modes_to_top, "a_v_change": self.a_v_change,
+                "rms_change": self.rms_change, "largest_change": self.largest,
+                "tolerance": CONVERGENCE_RTOL, "converged": self.converged}
+
+
 @dataclass(frozen=True, eq=False)
 class FlexResponse:
     """FE (flexible) against lumped (rigid) response of a cab at its points.
@@ -137,7 +193,10 @@ class FlexResponse:
         Same keys; ``None`` where the two never part within the band.
     notes : tuple of str
         What the figures rest on that a user should hear of (:func:`resolution_notes`,
-        :func:`band_note`).
+        :func:`band_note`, :meth:`ModeConvergence.note`).
+    convergence : ModeConvergence or None
+        With ``check_hz`` (:func:`response_from_modes`): the modes up to the band's top
+        against all of them.
     """
 
     frequencies: np.ndarray
@@ -149,6 +208,7 @@ class FlexResponse:
     frac: dict[str, float]
     departure_hz: dict[str, float | None]
     notes: tuple[str, ...] = ()
+    convergence: ModeConvergence | None = None
 
     def first_departure_hz(self) -> float | None:
         """Lowest departure frequency of the translations at the points whose lumped
@@ -267,7 +327,8 @@ def base_excited_system(model: FEModel, system: FESystem, exc: Excitation) -> Fr
 
 def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
                         lumped: LumpedModel, exc: Excitation, *, residual: bool = True,
-                        damping: str = "coupled") -> FlexResponse:
+                        damping: str = "coupled",
+                        check_hz: float | None = None) -> FlexResponse:
     """:func:`fe_response` (``method = "modal"``) on the modes of a modal analysis already
     done: no second eigen-solve.
 
@@ -286,6 +347,10 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
         :func:`fe_excitation` of ``model``.
     residual, damping
         As :func:`fe_response`.
+    check_hz : float, optional [Hz]
+        Also superpose the modes up to this frequency alone and compare
+        (:class:`ModeConvergence` in ``convergence``; a note when it exceeds
+        :data:`CONVERGENCE_RTOL`).
 
     Returns
     -------
@@ -302,9 +367,11 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
         raise ModelError(f"the model has {modes.zero_modes} zero-frequency mode(s) on its "
                          "mounts: base excitation needs a cab restrained by its mounts")
     fs = base_excited_system(model, system, exc)
+    top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
     fe = modal_superposition(fs, exc.frequencies, modes.shapes[fs.dofs], modes.eigenvalues,
-                             modes.frequencies_hz, residual=residual, damping=damping)
-    return compare_responses(model, lumped.replace(excitation=exc), exc, fe)
+                             modes.frequencies_hz, residual=residual, damping=damping,
+                             truncate=top)
+    return compare_responses(model, lumped.replace(excitation=exc), exc, fe, check_hz)
 
 
 def band_note(fe: BaseResponse) -> str | None:
@@ -327,8 +394,9 @@ def band_note(fe: BaseResponse) -> str | None:
 
 
 def compare_responses(model: FEModel, lumped: LumpedModel, exc: Excitation,
-                      fe: BaseResponse) -> FlexResponse:
-    """PSDs, statistics, FRAC and departure of an FE solve against the lumped model."""
+                      fe: BaseResponse, check_hz: float | None = None) -> FlexResponse:
+    """PSDs, statistics, FRAC and departure of an FE solve against the lumped model (and
+    the convergence check of ``fe.truncated`` at ``check_hz`` when there is one)."""
     f = exc.frequencies
     S_in = input_spectral_matrix(exc, mount_longitudinal(lumped))
     weightings = axis_weightings(model.axes)
@@ -347,8 +415,32 @@ def compare_responses(model: FEModel, lumped: LumpedModel, exc: Excitation,
                 fracs[key(name, dof, label)] = float(values[d, j])
                 dep[key(name, dof, label)] = departure(f, Hf[:, d, j], Hl[:, d, j])
     band = band_note(fe)
+    notes = resolution_notes(lumped, f) + ((band,) if band else ())
+    convergence = None
+    if fe.truncated is not None and check_hz is not None:
+        convergence = mode_convergence(model, fe, points, S_in, weightings, check_hz)
+        said = convergence.note()
+        notes += (said,) if said else ()
     return FlexResponse(f, tuple(labels), tuple(points), fe, lumped, weightings, fracs, dep,
-                        resolution_notes(lumped, f) + ((band,) if band else ()))
+                        notes, convergence)
+
+
+def mode_convergence(model: FEModel, fe: BaseResponse, points: list[PointComparison],
+                     S_in: np.ndarray, weightings: tuple[str, ...],
+                     top_hz: float) -> ModeConvergence:
+    """``a_v`` and the RMS at each point from ``fe.truncated`` against ``fe``'s own."""
+    av, rms = {}, {}
+    for i, pc in enumerate(points):
+        name = pc.attachment.point.name
+        Ht = fe.truncated[:, 6 * i:6 * i + 6, :]
+        loc = summarise(name, fe.frequencies, output_psd(Ht, S_in), weightings)
+        ref = pc.fe
+        av[name] = float(abs(loc.a_v - ref.a_v) / ref.a_v) if ref.a_v > 0 else 0.0
+        rms[name] = {dof: float(abs(a - b) / b) if b > 0 else 0.0
+                     for dof, a, b in zip(DOFS, loc.rms, ref.rms)}
+    largest = max([*av.values(), *(v for d in rms.values() for v in d.values())], default=0.0)
+    return ModeConvergence(float(top_hz), fe.modes, fe.truncated_modes, av, rms,
+                           float(largest))
 
 
 def resolution_notes(lumped: LumpedModel, frequencies: np.ndarray) -> tuple[str, ...]:

@@ -54,9 +54,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BAND", "DEFAULT_FE_MODES", "LIMIT_MODES", "LIMIT_ROUNDING", "LIMIT_SCALE", "MAX_FE_MODES",
-    "MAX_HEATMAP_COLUMNS", "STRUCTURAL_RENDERED", "CrossCheck", "RunResult", "analyse",
+    "MAX_HEATMAP_COLUMNS", "MAX_RESPONSE_MODES", "RESPONSE_FACTOR", "STRUCTURAL_RENDERED",
+    "CrossCheck", "ResponseCount", "RunResult", "analyse",
     "builtin_fe_model_path", "fe_mode_labels", "fe_modes", "heatmap_columns", "load_model",
-    "response_mode_count", "run",
+    "response_mode_count", "response_modes", "run",
     "stiff_limit", "stiff_limit_scale", "write_files", "write_outputs",
 ]
 
@@ -451,8 +452,17 @@ def has_response(model: FEModel) -> bool:
     return model.excitation is not None and bool(model.points)
 
 
-#: Most FE modes the run's response superposes while looking for the band's top.
+#: Most FE modes the run's response superposes.
 MAX_RESPONSE_MODES = 240
+#: The run's response superposes every FE mode below this multiple of the excitation
+#: band's top (at least ``cabdyn response``'s 30, at most :data:`MAX_RESPONSE_MODES`):
+#: the modes above the top still add to the response inside the band beyond their
+#: static part (the residual correction); the response checks that those between the
+#: top and this frequency change ``a_v`` and the RMS by less than
+#: :data:`cabdyn.flexresponse.CONVERGENCE_RTOL` (:class:`cabdyn.flexresponse.ModeConvergence`).
+#: On the BR-400 cab as shipped the 47 modes to 83.5 Hz give ``a_v`` within 2.6e-5 of
+#: 240 modes.
+RESPONSE_FACTOR = 1.25
 
 
 def point_response(result: CrossCheck) -> FlexResponse:
@@ -462,9 +472,10 @@ def point_response(result: CrossCheck) -> FlexResponse:
     It superposes :func:`response_mode_count` modes (counted by :func:`analyse` with
     ``response=True``, else here). When the run's eigen-solve returned that many
     (``solved_modes``, or ``fe_modes``) they are superposed
-    (:func:`cabdyn.flexresponse.response_from_modes`, no second eigen-solve); otherwise
-    :func:`cabdyn.flexresponse.fe_response` solves them once. The response's notes say
-    when the modes stop below the top.
+    (:func:`cabdyn.flexresponse.response_from_modes`, no second eigen-solve), with
+    the convergence check of the modes up to the band's top against all of them;
+    otherwise :func:`cabdyn.flexresponse.fe_response` solves them once. The response's
+    notes say when the modes stop below the top or have not converged.
     """
     from cabdyn.flexresponse import fe_excitation, fe_response, response_from_modes
 
@@ -476,26 +487,48 @@ def point_response(result: CrossCheck) -> FlexResponse:
         n = response_mode_count(model, result.system)
     solved = result.solved_modes or result.fe_modes
     if counted or solved.frequencies_hz.size >= n:
-        return response_from_modes(model, result.system, solved.lowest(n), result.lumped, exc)
+        return response_from_modes(model, result.system, solved.lowest(n), result.lumped, exc,
+                                   check_hz=float(exc.frequencies[-1]))
     return fe_response(model, modes=n, system=result.system, excitation=exc)
 
 
-def response_mode_count(model: FEModel, system: FESystem) -> int:
-    """The FE modes :func:`point_response` superposes: ``cabdyn response``'s 30, doubled as
-    often as it takes for the highest to reach the top of the excitation's band (at most
-    :data:`MAX_RESPONSE_MODES`), from a Sturm count of the modes below the top
-    (:func:`cabdyn.fem.modal.count_modes_below` on the unknowns of the modal analysis).
+@dataclass(frozen=True)
+class ResponseCount:
+    """The FE modes of the run's response and the Sturm count they come from.
+
+    Attributes
+    ----------
+    modes : int
+        Modes to superpose.
+    tau : float [rad^2/s^2]
+        Where counted: ``(2 pi RESPONSE_FACTOR f_top)^2``.
+    below : int
+        Eigenvalues below ``tau`` (the inertia of ``K - tau M``).
     """
+
+    modes: int
+    tau: float
+    below: int
+
+
+def response_modes(model: FEModel, system: FESystem) -> ResponseCount:
+    """Every FE mode below :data:`RESPONSE_FACTOR` times the top of the excitation's band,
+    at least ``cabdyn response``'s 30 and at most :data:`MAX_RESPONSE_MODES`, from a Sturm
+    count there (:func:`cabdyn.fem.modal.count_modes_below` on the unknowns of the modal
+    analysis)."""
     from cabdyn.fem.modal import count_modes_below
     from cabdyn.flexresponse import DEFAULT_MODES, fe_excitation
 
     top = float(fe_excitation(model).frequencies[-1])
     K, M, fixed = system.reduced()
-    below = count_modes_below(K, M, top, fixed)
-    n = DEFAULT_MODES
-    while n <= below and 2 * n <= MAX_RESPONSE_MODES:
-        n *= 2
-    return n
+    tau = float((2 * np.pi * RESPONSE_FACTOR * top) ** 2)
+    below = count_modes_below(K, M, RESPONSE_FACTOR * top, fixed)
+    return ResponseCount(int(min(max(below, DEFAULT_MODES), MAX_RESPONSE_MODES)), tau, below)
+
+
+def response_mode_count(model: FEModel, system: FESystem) -> int:
+    """The number of FE modes :func:`point_response` superposes (:func:`response_modes`)."""
+    return response_modes(model, system).modes
 
 
 def run(

@@ -252,11 +252,14 @@ def response_summary(response: FlexResponse) -> dict:
                    "weighted_rms": dict(zip(DOFS, loc.weighted_rms)),
                    "a_v": loc.a_v, "comfort": comfort_band(loc.a_v)}
             for side, loc in (("fe", pc.fe), ("lumped", pc.lumped))}
-    return {"method": fe.method, "modes": fe.modes if fe.method == "modal" else None,
-            "residual": bool(fe.residual) if fe.method == "modal" else None,
-            "band_hz": [float(response.frequencies[0]), float(response.frequencies[-1])],
-            "inputs": list(response.inputs), "points": points,
-            "departure_hz": response.first_departure_hz(), "notes": list(response.notes)}
+    out = {"method": fe.method, "modes": fe.modes if fe.method == "modal" else None,
+           "residual": bool(fe.residual) if fe.method == "modal" else None,
+           "band_hz": [float(response.frequencies[0]), float(response.frequencies[-1])],
+           "inputs": list(response.inputs), "points": points,
+           "departure_hz": response.first_departure_hz(), "notes": list(response.notes)}
+    if response.convergence is not None:
+        out["mode_convergence"] = response.convergence.as_dict()
+    return out
 
 
 def response_figures(response: FlexResponse, stage: Path) -> dict[str, Path]:

@@ -166,6 +166,12 @@ class BaseResponse:
         Whether the residual (static) correction was added.
     damping : str
         ``"modal"`` or ``"coupled"`` (modal path), ``"full"`` (direct solve).
+    truncated_modes : int
+        With ``truncate`` (:func:`modal_superposition`): the modes of the second,
+        truncated superposition (0: none made).
+    truncated : (n_f, n_out, m) complex or None
+        Its transmissibility (the lowest ``truncated_modes`` modes, their own residual
+        correction), for a convergence check against ``transmissibility``.
     """
 
     frequencies: np.ndarray
@@ -175,6 +181,8 @@ class BaseResponse:
     mode_frequencies_hz: np.ndarray
     residual: bool
     damping: str
+    truncated_modes: int = 0
+    truncated: np.ndarray | None = None
 
 
 def direct_response(fs: FreeSystem, frequencies: np.ndarray) -> BaseResponse:
@@ -251,7 +259,8 @@ def modal_response(fs: FreeSystem, frequencies: np.ndarray, count: int, *,
 
 def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndarray,
                         eigenvalues: np.ndarray, frequencies_hz: np.ndarray | None = None, *,
-                        residual: bool = True, damping: str = "coupled") -> BaseResponse:
+                        residual: bool = True, damping: str = "coupled",
+                        truncate: int | None = None) -> BaseResponse:
     """``H(w)`` by superposition of given modes (module docstring), no eigen-solve.
 
     Parameters
@@ -270,6 +279,10 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
         Add the residual (static) correction of the modes left out.
     damping : {"coupled", "modal"}
         All of ``Phi^T C Phi`` and ``Phi^T H Phi``, or their diagonals.
+    truncate : int, optional
+        Also superpose the lowest ``truncate`` modes alone (with their own residual
+        correction) into ``truncated``: the same projections, a second set of small
+        solves.
 
     Returns
     -------
@@ -296,20 +309,46 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
     if damping == "modal":
         Cm, Hm = np.diag(np.diag(Cm)), np.diag(np.diag(Hm))
     w = 2.0 * np.pi * f[:, None, None]
-    Z = np.diag(lam) - w**2 * np.eye(lam.size) + 1j * (w * Cm + Hm)
-    B = phi.T @ fs.Kp + 1j * (w * (phi.T @ fs.Cp) + phi.T @ fs.Hp)
+    phiKp, phiCp, phiHp = phi.T @ fs.Kp, phi.T @ fs.Cp, phi.T @ fs.Hp
     Pphi = np.asarray(fs.P @ phi)
-    with threadpool_limits(1, user_api="blas"):
-        # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a busy
-        # machine its hand-offs between the n_f LAPACK calls cost more than the work
-        # (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two other
-        # processes busy; 14 s of a 512 k DOF run's response)
-        out = Pphi @ np.linalg.solve(Z, B)
     if residual:
-        Rk, Rc, Rh = _residuals(fs, phi, lam)
-        out += Rk + 1j * (w * Rc + Rh)
+        PKinvB = _static_part(fs)
+        phiB = np.hstack([phiKp, phiCp, phiHp])
+
+    def superpose(k: int) -> np.ndarray:
+        Z = np.diag(lam[:k]) - w**2 * np.eye(k) + 1j * (w * Cm[:k, :k] + Hm[:k, :k])
+        B = phiKp[:k] + 1j * (w * phiCp[:k] + phiHp[:k])
+        with threadpool_limits(1, user_api="blas"):
+            # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
+            # busy machine its hand-offs between the n_f LAPACK calls cost more than the
+            # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
+            # other processes busy; 14 s of a 512 k DOF run's response)
+            out = Pphi[:, :k] @ np.linalg.solve(Z, B)
+        if residual:
+            Rk, Rc, Rh = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
+            out += Rk + 1j * (w * Rc + Rh)
+        return out
+
+    out = superpose(lam.size)
+    k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
     return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
-                        residual, damping)
+                        residual, damping, k_t, superpose(k_t) if k_t else None)
+
+
+def _split(R: np.ndarray, fs: FreeSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    m = fs.Kp.shape[1]
+    return R[:, :m], R[:, m:2 * m], R[:, 2 * m:]
+
+
+def _static_part(fs: FreeSystem) -> np.ndarray:
+    """``P K^-1 [Kp, Cp, Hp]`` from a factor of ``K``."""
+    B = np.hstack([fs.Kp, fs.Cp, fs.Hp])
+    try:
+        solve = factorize(fs.K)
+    except RuntimeError as exc:
+        raise ModelError("the stiffness matrix on the mounts is singular: the residual "
+                         "correction needs a cab restrained by its mounts") from exc
+    return np.asarray(fs.P @ solve(B))
 
 
 def _projected(A: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
@@ -323,17 +362,3 @@ def _projected(A: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
     rows = np.flatnonzero(np.diff(A.indptr))
     cols = np.unique(A.indices)
     return phi[rows].T @ np.asarray(A[rows][:, cols] @ phi[cols])
-
-
-def _residuals(fs: FreeSystem, phi: np.ndarray, lam: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``P (K^-1 - Phi Lambda^-1 Phi^T) B`` for ``B = Kp, Cp, Hp``: (n_out, m) each."""
-    try:
-        solve = factorize(fs.K)
-    except RuntimeError as exc:
-        raise ModelError("the stiffness matrix on the mounts is singular: the residual "
-                         "correction needs a cab restrained by its mounts") from exc
-    B = np.hstack([fs.Kp, fs.Cp, fs.Hp])
-    R = np.asarray(fs.P @ solve(B)) - np.asarray(fs.P @ phi) @ ((phi.T @ B) / lam[:, None])
-    m = fs.Kp.shape[1]
-    return R[:, :m], R[:, m:2 * m], R[:, 2 * m:]

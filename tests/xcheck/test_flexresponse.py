@@ -296,36 +296,57 @@ def test_run_without_excitation_has_no_response(tmp_path):
     assert not (out / "response").exists()
 
 
-def test_run_response_adds_modes_until_the_band_top(tmp_path):
-    # On a 0.5-80 Hz band the box's 30 lowest modes stop below 80 Hz: the run's response
-    # doubles them (60) and equals fe_response with 60 modes; on 0.5-30 Hz it keeps 30.
+def _dense_count_below(model, f_hz: float) -> int:
+    """Natural frequencies of ``model`` on its mounts below ``f_hz``, from the dense
+    generalized eigenvalues of the reduced matrices (independent of the Sturm count)."""
+    import scipy.linalg as sla
+
+    K, M, fixed = build_system(model).reduced()
+    keep = ~fixed
+    lam = sla.eigh(K[keep][:, keep].toarray(), M[keep][:, keep].toarray(), eigvals_only=True)
+    return int(np.sum(lam < (2 * np.pi * f_hz) ** 2))
+
+
+def test_run_response_superposes_the_modes_below_1_25_times_the_band_top(tmp_path):
+    # The run's response superposes every mode below RESPONSE_FACTOR = 1.25 times the band
+    # top, at least 30: on 0.5-80 Hz the box (492 unknowns) has 39 below 100 Hz by its
+    # dense eigenvalues (next one 104.5 Hz), on 0.5-30 Hz fewer than 30 below 37.5 Hz.
+    # It equals fe_response with as many modes (two solves of one pencil: 1e-12).
     from cabdyn import pipeline
 
-    for stop, want in ((80.0, 60), (30.0, 30)):
+    assert pipeline.RESPONSE_FACTOR == 1.25
+    for stop in (80.0, 30.0):
         model = load_fe_model(excited_box(tmp_path / f"b{stop:g}", stop=stop))
+        below = _dense_count_below(model, 1.25 * stop)
+        want = min(max(below, 30), pipeline.MAX_RESPONSE_MODES)
+        assert (below, want) == ((39, 39) if stop == 80.0 else (below, 30))
+        assert pipeline.response_mode_count(model, build_system(model)) == want
         got = pipeline.point_response(pipeline.analyse(model))
         assert got.fe.modes == want
-        assert got.fe.mode_frequencies_hz[-1] >= stop
+        if below >= 30:
+            assert got.fe.mode_frequencies_hz[-1] < 1.25 * stop
         ref = fe_response(model, modes=want)
         np.testing.assert_allclose(got.points[0].fe.a_v, ref.points[0].fe.a_v, rtol=1e-12)
 
 
 def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monkeypatch):
     # analyse(response=True), as a run calls it, asks one eigen-solve for the response's
-    # modes (60 on 0.5-80 Hz) and cross-checks the lowest 24 of them; the response then
-    # superposes those 60 with no second solve.  Against separate solves: the same pencil
-    # solved twice by Lanczos agrees to rounding (measured 2e-13 on the frequencies, 0 on
-    # a_v), so 1e-9 bounds the solver's tolerance, not a missing or different mode.
+    # modes (39 on 0.5-80 Hz: those below 100 Hz) and cross-checks the lowest 24 of them;
+    # the response then superposes those 39 with no second solve.  Against
+    # separate solves: the same pencil solved twice by Lanczos agrees to rounding
+    # (measured 2e-13 on the frequencies, 0 on a_v), so 1e-9 bounds the solver's
+    # tolerance, not a missing or different mode.
     from cabdyn import pipeline
 
     model = load_fe_model(excited_box(tmp_path / "b", stop=80.0))
     plain = pipeline.analyse(model)
     solves = []
     solve = pipeline.fe_modes
-    monkeypatch.setattr(pipeline, "fe_modes", lambda m, s, k: (solves.append(k), solve(m, s, k))[1])
+    monkeypatch.setattr(pipeline, "fe_modes",
+                        lambda m, s, k, **kw: (solves.append(k), solve(m, s, k, **kw))[1])
     merged = pipeline.analyse(model, response=True)
-    assert solves == [60] and merged.response_modes == 60
-    assert merged.solved_modes.frequencies_hz.size == 60
+    assert solves == [39] and merged.response_modes == 39
+    assert merged.solved_modes.frequencies_hz.size == 39
     assert merged.fe_modes.frequencies_hz.size == plain.fe_modes.frequencies_hz.size == 24
     np.testing.assert_allclose(merged.fe_modes.frequencies_hz, plain.fe_modes.frequencies_hz,
                                rtol=1e-9)
@@ -336,11 +357,44 @@ def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monke
     monkeypatch.setattr(fem_response, "solve_modes", None)  # a second solve would fail
     got = pipeline.point_response(merged)
     monkeypatch.undo()
-    ref = fe_response(model, modes=60)
-    assert got.fe.modes == 60
+    ref = fe_response(model, modes=39)
+    assert got.fe.modes == 39
     np.testing.assert_allclose(got.points[0].fe.a_v, ref.points[0].fe.a_v, rtol=1e-9)
     np.testing.assert_allclose(got.fe.transmissibility, ref.fe.transmissibility, rtol=1e-9,
                                atol=1e-9 * np.abs(ref.fe.transmissibility).max())
+
+
+def test_run_response_checks_its_modes_against_those_to_the_band_top(tmp_path, monkeypatch):
+    # The convergence check: a_v and the RMS with the modes up to the band top (their own
+    # residual correction) against all superposed, both from one solve; equal to a separate
+    # superposition of the lowest k_top modes (1e-12: the same arithmetic on leading
+    # blocks).  Over CONVERGENCE_RTOL it is a note.
+    from cabdyn import flexresponse, pipeline
+
+    model = load_fe_model(excited_box(tmp_path / "b", stop=80.0))
+    result = pipeline.analyse(model, response=True)
+    got = pipeline.point_response(result)
+    conv = got.convergence
+    modes = result.solved_modes
+    k_top = int(np.sum(modes.frequencies_hz <= 80.0))
+    assert (conv.modes, conv.modes_to_top, conv.band_top_hz) == (39, k_top, 80.0)
+    exc = fe_excitation(model)
+    top = flexresponse.response_from_modes(model, result.system, modes.lowest(k_top),
+                                           result.lumped, exc)
+    for pc, pt in zip(got.points, top.points):
+        name = pc.attachment.point.name
+        assert conv.a_v_change[name] == pytest.approx(abs(pt.fe.a_v / pc.fe.a_v - 1),
+                                                      rel=1e-9, abs=1e-13)
+        for d, dof in enumerate(("x", "y", "z")):
+            assert conv.rms_change[name][dof] == pytest.approx(
+                abs(pt.fe.rms[d] / pc.fe.rms[d] - 1), rel=1e-9, abs=1e-13)
+    largest = max([*conv.a_v_change.values(),
+                   *(v for d in conv.rms_change.values() for v in d.values())])
+    assert conv.largest == largest
+    assert (conv.note() is None) == (largest <= flexresponse.CONVERGENCE_RTOL)
+    monkeypatch.setattr(flexresponse, "CONVERGENCE_RTOL", 0.5 * largest)
+    noted = pipeline.point_response(result)
+    assert any("may not have converged in its modes" in n for n in noted.notes)
 
 
 def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path):
@@ -402,3 +456,4 @@ def test_modal_damping_is_projected_on_the_damped_dofs_only():
     got = _projected(sp.csr_matrix(dense), phi)
     np.testing.assert_allclose(got, phi.T @ dense @ phi, rtol=1e-13, atol=1e-12)
     assert _projected(sp.csr_matrix((n, n)), phi).shape == (k, k)
+
