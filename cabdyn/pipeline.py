@@ -283,16 +283,18 @@ def analyse(
         lumped_ready(lumped_mode_set(model, mass, lmodes))
     R = rigid_body_vectors(system.coords, mass.centroid_m)
     wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
-    at_least = None
+    at_least, known = None, None
     if response and has_response(model):
         progress(2, _STEPS, "counting the response's FE modes (Sturm count)")
-        at_least = response_mode_count(model, system)
+        counted = response_modes(model, system)
+        at_least, known = counted.modes, (counted.tau, counted.below)
     solved, solved_for = None, 0
     while True:
         need = max(wanted, at_least or 0)
         if need > solved_for:  # one solve for the cross-check and the response
             progress(2, _STEPS, f"FE modes ({need})")
-            solved, solved_for = fe_modes(model, system, need), need
+            solved = fe_modes(model, system, need, known_below=known)
+            solved_for = need
         fe = solved.lowest(wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
                              fe.shapes, system.M, R, threshold)
@@ -317,7 +319,8 @@ def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool
     return not (beyond or computed >= MAX_FE_MODES or computed >= ndof // 2)
 
 
-def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
+def fe_modes(model: FEModel, system: FESystem, count: int, *,
+             known_below: tuple[float, int] | None = None) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
     The solver's zero-mode criterion is relative to each mode's rounding level
@@ -331,6 +334,9 @@ def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
         The assembled matrices of ``model``.
     count : int
         Number of modes (lowest first).
+    known_below : (tau, below), optional
+        A Sturm count of the same pencil made already, for the eigen-solve to check
+        against (:func:`cabdyn.fem.analysis.modal_analysis`).
 
     Returns
     -------
@@ -341,7 +347,7 @@ def fe_modes(model: FEModel, system: FESystem, count: int) -> FEModes:
     ModelError
         A mechanism: a floating mesh part or a mode below the zero tolerance.
     """
-    fe = modal_analysis(model, count, system=system, strict=False)
+    fe = modal_analysis(model, count, system=system, strict=False, known_below=known_below)
     if fe.mechanism is not None and (
         fe.mechanism.extra_modes == 0
         or fe.zero_modes > fe.expected_zero_modes
@@ -501,7 +507,7 @@ class ResponseCount:
     modes : int
         Modes to superpose.
     tau : float [rad^2/s^2]
-        Where counted: ``(2 pi RESPONSE_FACTOR f_top)^2``.
+        Where counted: ``(2 pi RESPONSE_FACTOR f_top)^2`` (or 1e-6 beside it).
     below : int
         Eigenvalues below ``tau`` (the inertia of ``K - tau M``).
     """
@@ -514,15 +520,14 @@ class ResponseCount:
 def response_modes(model: FEModel, system: FESystem) -> ResponseCount:
     """Every FE mode below :data:`RESPONSE_FACTOR` times the top of the excitation's band,
     at least ``cabdyn response``'s 30 and at most :data:`MAX_RESPONSE_MODES`, from a Sturm
-    count there (:func:`cabdyn.fem.modal.count_modes_below` on the unknowns of the modal
-    analysis)."""
-    from cabdyn.fem.modal import count_modes_below
+    count there (:func:`cabdyn.fem.modal.sturm_count` on the unknowns of the modal
+    analysis, which then checks its solve against the same count)."""
+    from cabdyn.fem.modal import sturm_count
     from cabdyn.flexresponse import DEFAULT_MODES, fe_excitation
 
     top = float(fe_excitation(model).frequencies[-1])
     K, M, fixed = system.reduced()
-    tau = float((2 * np.pi * RESPONSE_FACTOR * top) ** 2)
-    below = count_modes_below(K, M, RESPONSE_FACTOR * top, fixed)
+    tau, below = sturm_count(K, M, RESPONSE_FACTOR * top, fixed)
     return ResponseCount(int(min(max(below, DEFAULT_MODES), MAX_RESPONSE_MODES)), tau, below)
 
 

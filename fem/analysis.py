@@ -137,6 +137,7 @@ def modal_analysis(
     system: FESystem | None = None,
     strict: bool = True,
     progress: Progress | None = None,
+    known_below: tuple[float, int] | None = None,
 ) -> FEModes:
     """Lowest natural modes of ``model`` with participation and zero-mode checks.
 
@@ -151,6 +152,10 @@ def modal_analysis(
         Raise on a mechanism instead of returning it in ``FEModes.mechanism``.
     progress : callable, optional
         ``progress(done, total, label)`` during a long eigen-solve.
+    known_below : (tau, below), optional
+        A Sturm count of the reduced pencil (``system.reduced()``,
+        :func:`cabdyn.fem.modal.sturm_count`) for the solve to check against
+        (:func:`cabdyn.fem.modal.solve_modes`).
 
     Raises
     ------
@@ -174,7 +179,7 @@ def modal_analysis(
     settings = model.modes
     res = solve_modes(K_r, M_r, wanted, fixed=fixed, zero_tol_hz=settings.zero_tolerance_hz,
                       limits=SolveLimits(settings.max_iterations, settings.time_limit_s),
-                      progress=progress)
+                      progress=progress, known_below=known_below)
     shapes = np.asarray(red.expand(res.shapes))
     if mechanism is None and res.zero_modes > expected:
         mechanism = _zero_mode_mechanism(model, system, shapes[:, : res.zero_modes], expected)

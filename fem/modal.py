@@ -68,10 +68,10 @@ from cabdyn.fem.shift_invert import (
     not_definite,
     solve_free,
 )
-from cabdyn.fem.sturm import SturmCheck, checkpoint
+from cabdyn.fem.sturm import GAP_RTOL, SturmCheck, checkpoint
 
-__all__ = ["MechanismReport", "ModalResult", "SolveLimits", "SturmCheck", "count_modes_below",
-           "default_shift", "mechanism_report", "solve_modes"]
+__all__ = ["MechanismReport", "ModalResult", "SolveLimits", "SturmCheck",
+           "count_modes_below", "default_shift", "mechanism_report", "solve_modes", "sturm_count"]
 
 GUARD = 3  # modes computed beyond the wanted ones: room for the Sturm checkpoint
 MAX_DEFLATIONS = 8  # deflated Lanczos runs per shift (each finds one more copy of a cluster)
@@ -177,12 +177,20 @@ def _sorted(lam: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _sturm(p: Problem, lam: np.ndarray, x: np.ndarray, count: int, complete: bool,
-           below_shift: int, solves: int) -> tuple[SturmCheck | None, str]:
-    """Definiteness of the computed modes, then the inertia count at a checkpoint."""
+           below_shift: int, solves: int, known: tuple[float, int] | None = None
+           ) -> tuple[SturmCheck | None, str]:
+    """Definiteness of the computed modes, then the inertia count at a checkpoint
+    (the ``known`` one when it serves: :func:`_known_serves`)."""
     rounding = zero_threshold(mode_scales(p.K, p.M, x))
     negative = lam[lam < -rounding]
     if negative.size:
         raise not_definite(None, float(negative.min()), 0.0)
+    if known is not None and _known_serves(lam, count, known):
+        tau, below = known
+        check = SturmCheck(tau, below, int(np.sum(lam < tau)), below_shift, solves)
+        return check, (f"{below} eigenvalues below {tau:.6g} rad^2/s^2 by the inertia of "
+                       f"K - tau M (counted before the solve), "
+                       f"{check.computed_below_checkpoint} computed")
     floor = float(np.max(rounding, where=lam <= rounding, initial=0.0))  # the zero cluster
     tau = checkpoint(lam, min(count, lam.size), floor, complete)
     if tau is None:
@@ -193,6 +201,17 @@ def _sturm(p: Problem, lam: np.ndarray, x: np.ndarray, count: int, complete: boo
     check = SturmCheck(tau, below, int(np.sum(lam < tau)), below_shift, solves)
     return check, (f"{below} eigenvalues below {tau:.6g} rad^2/s^2 by the inertia of "
                    f"K - tau M, {check.computed_below_checkpoint} computed")
+
+
+def _known_serves(lam: np.ndarray, count: int, known: tuple[float, int]) -> bool:
+    """Whether a count made before the solve (``below`` eigenvalues below ``tau``) checks
+    the ``count`` wanted modes: it covers them (``below >= count``), the solve computed
+    enough modes to reach it (``below <= lam.size``) and no computed eigenvalue lies within
+    :data:`cabdyn.fem.sturm.GAP_RTOL` of ``tau`` (where rounding would decide the side)."""
+    tau, below = known
+    if not count <= below <= lam.size:
+        return False
+    return bool(np.all(np.abs(lam - tau) > GAP_RTOL * abs(tau)))
 
 
 def _deflated_modes(p: Problem, sigma: float, lam: np.ndarray, x: np.ndarray, more: int,
@@ -220,8 +239,9 @@ def _deflated_modes(p: Problem, sigma: float, lam: np.ndarray, x: np.ndarray, mo
     return _sorted(np.concatenate([lam, new_lam]), np.hstack([x, new_x]))
 
 
-def _verified(p: Problem, count: int,
-              sigma: float | None) -> tuple[np.ndarray, np.ndarray, float, SturmCheck]:
+def _verified(p: Problem, count: int, sigma: float | None,
+              known: tuple[float, int] | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck]:
     """Solve, check definiteness and the Sturm count; repair a mismatch (module docstring).
 
     The factor at the shift is released before the counting factorisation (one factor
@@ -238,7 +258,7 @@ def _verified(p: Problem, count: int,
         lam, x = _sorted(s.lam, s.x)
         for deflation in range(MAX_DEFLATIONS + 1):
             complete = not sparse and (lam.size < m or m == p.n)
-            check, said = _sturm(p, lam, x, count, complete, s.below_shift, solves)
+            check, said = _sturm(p, lam, x, count, complete, s.below_shift, solves, known)
             if check is not None and check.passed:
                 return lam, x, s.sigma, check
             seen.append(said)
@@ -271,6 +291,7 @@ def solve_modes(
     backend: str | None = None,
     limits: SolveLimits | None = None,
     progress: Progress | None = None,
+    known_below: tuple[float, int] | None = None,
 ) -> ModalResult:
     """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``, Sturm-checked.
 
@@ -298,6 +319,14 @@ def solve_modes(
         Iteration and wall-time limits (default ``SolveLimits()``).
     progress : callable, optional
         ``progress(done, total, label)`` for long Lanczos runs.
+    known_below : (tau, below), optional
+        A Sturm count of the same pencil made before (:func:`sturm_count`: ``below``
+        eigenvalues below ``tau`` [rad^2/s^2]).  When it covers the wanted modes
+        (``count <= below <= count + GUARD``, no computed eigenvalue within
+        :data:`cabdyn.fem.sturm.GAP_RTOL` of ``tau``) it is the Sturm check: the modes
+        computed below ``tau`` must be ``below`` (a mismatch is repaired or an error as
+        for the solve's own checkpoint), and the solve makes no counting factorisation
+        of its own.
 
     Returns
     -------
@@ -328,7 +357,7 @@ def solve_modes(
     p = Problem(kf, mf, backend or default_backend(), limits or SolveLimits(), progress,
                 start, user_lam, Steps(), pencil)
     with solver_threads(p.backend):
-        lam, x, sigma, sturm = _verified(p, count, sigma)
+        lam, x, sigma, sturm = _verified(p, count, sigma, known_below)
     lam, x = lam[:count], x[:, :count]
     x = x / np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
     x = x * _sign_convention(x)
@@ -357,7 +386,7 @@ def count_modes_below(
     :func:`solve_modes` keeps (``fixed`` and empty ones eliminated): the count of
     negative pivots of its ``L D L^T`` factor (dense eigenvalues for small problems).
     It tells how many modes a solve must return to reach ``frequency_hz`` without
-    computing them.
+    computing them.  :func:`sturm_count` gives the point counted at as well.
 
     Raises
     ------
@@ -367,6 +396,21 @@ def count_modes_below(
         it: an eigenvalue within 1e-6 relative is then counted on one side or the
         other).
     """
+    return sturm_count(K, M, frequency_hz, fixed, backend=backend)[1]
+
+
+def sturm_count(
+    K: sp.spmatrix,
+    M: sp.spmatrix,
+    frequency_hz: float,
+    fixed: np.ndarray | None = None,
+    *,
+    backend: str | None = None,
+) -> tuple[float, int]:
+    """``(tau, below)``: the eigenvalues below ``tau`` [rad^2/s^2] by the inertia of
+    ``K - tau M``, ``tau = (2 pi frequency_hz)^2`` or a point 1e-6 beside it
+    (:func:`count_modes_below`, which raises the same errors); a
+    :func:`solve_modes` of the same matrices takes it as ``known_below``."""
     _, kf, mf, pencil = _reduced(K, M, fixed)
     tau = float((2 * np.pi * frequency_hz) ** 2)
     p = Problem(kf, mf, backend or default_backend(), SolveLimits(), None, time.monotonic(),
@@ -375,6 +419,6 @@ def count_modes_below(
         for t in (tau, tau * (1 - 1e-6), tau * (1 + 1e-6)):
             below = eigenvalues_below(p, t)
             if below is not None:
-                return int(below)
+                return t, int(below)
     raise ModelError(f"K - tau M is numerically singular at and around {frequency_hz:.6g} Hz: "
                      "no eigenvalue count there")

@@ -465,3 +465,69 @@ def test_mode_signs_do_not_depend_on_the_solve() -> None:
     for shapes in (a.shapes, b.shapes):
         big = np.argmax(np.abs(shapes), axis=0)
         assert np.all(shapes[big, np.arange(shapes.shape[1])] > 0)
+
+
+def _counting_factorisations(monkeypatch) -> list[float]:
+    """Record the checkpoints at which solve_modes factorises K - tau M to count."""
+    import cabdyn.fem.modal as modal
+
+    taus = []
+    real = modal.eigenvalues_below
+    monkeypatch.setattr(modal, "eigenvalues_below",
+                        lambda p, tau: (taus.append(tau), real(p, tau))[1])
+    return taus
+
+
+def test_known_count_is_the_sturm_check_and_saves_the_counting_factorisation(monkeypatch):
+    # A count made before the solve (sturm_count at a point in a gap above the 12th of the
+    # dense eigenvalues) checks the solve of 12 modes: no factorisation of K - tau M of the
+    # solve's own; without it the solve counts at its own checkpoint (one factorisation).
+    from cabdyn.fem.modal import sturm_count
+
+    K, M = _chain(120, seed=20)
+    fixed = np.arange(6)
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    ref = _dense_freqs(K[free][:, free], M[free][:, free])
+    f = 0.5 * (ref[11] + ref[12])
+    known = sturm_count(K, M, f, fixed)
+    assert known[1] == 12 and known[0] == pytest.approx((2 * np.pi * f) ** 2)
+    taus = _counting_factorisations(monkeypatch)
+    res = solve_modes(K, M, 12, fixed=fixed, known_below=known)
+    assert taus == []
+    assert res.sturm.passed and res.sturm.checkpoint == known[0]
+    assert res.sturm.below_checkpoint == res.sturm.computed_below_checkpoint == 12
+    np.testing.assert_allclose(res.frequencies_hz, ref[:12], rtol=1e-8)
+    plain = solve_modes(K, M, 12, fixed=fixed)
+    assert len(taus) == 1 and plain.sturm.checkpoint != known[0]
+    np.testing.assert_allclose(plain.frequencies_hz, res.frequencies_hz, rtol=1e-10)
+
+
+def test_known_count_that_does_not_cover_the_modes_is_not_used(monkeypatch):
+    # A count below fewer modes than wanted (8 below the point, 12 wanted) cannot check
+    # the 9th to 12th: the solve makes its own checkpoint above the 12th.
+    from cabdyn.fem.modal import sturm_count
+
+    K, M = _chain(120, seed=21)
+    fixed = np.arange(6)
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    ref = _dense_freqs(K[free][:, free], M[free][:, free])
+    known = sturm_count(K, M, 0.5 * (ref[7] + ref[8]), fixed)
+    assert known[1] == 8
+    taus = _counting_factorisations(monkeypatch)
+    res = solve_modes(K, M, 12, fixed=fixed, known_below=known)
+    assert len(taus) == 1 and res.sturm.passed and res.sturm.checkpoint > ref[11]
+
+
+def test_known_count_that_disagrees_is_an_error() -> None:
+    # A count claiming one eigenvalue more below the point than there are (13 for 12): the
+    # repairs find none, and the check fails saying what was counted.
+    from cabdyn.fem.modal import sturm_count
+
+    K, M = _chain(120, seed=22)
+    fixed = np.arange(6)
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    ref = _dense_freqs(K[free][:, free], M[free][:, free])
+    tau, below = sturm_count(K, M, 0.5 * (ref[11] + ref[12]), fixed)
+    with pytest.raises(ModelError, match=r"Sturm check failed .*13 eigenvalues below .* "
+                                         r"\(counted before the solve\), 12 computed"):
+        solve_modes(K, M, 12, fixed=fixed, known_below=(tau, below + 1))

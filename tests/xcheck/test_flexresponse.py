@@ -347,6 +347,9 @@ def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monke
     merged = pipeline.analyse(model, response=True)
     assert solves == [39] and merged.response_modes == 39
     assert merged.solved_modes.frequencies_hz.size == 39
+    # the solve's Sturm check is the count made for the response (100 Hz), not its own
+    assert merged.solved_modes.sturm.checkpoint == pytest.approx((2 * np.pi * 100.0) ** 2)
+    assert merged.solved_modes.sturm.passed
     assert merged.fe_modes.frequencies_hz.size == plain.fe_modes.frequencies_hz.size == 24
     np.testing.assert_allclose(merged.fe_modes.frequencies_hz, plain.fe_modes.frequencies_hz,
                                rtol=1e-9)
