@@ -44,6 +44,7 @@ from cabdyn.fem.response import (
     free_system,
     modal_response,
     modal_superposition,
+    reduced_loads,
 )
 from cabdyn.fem.system import FESystem, build_system
 from cabdyn.lumped.excitation import Excitation, input_spectral_matrix, parse_excitation
@@ -193,7 +194,7 @@ class FlexResponse:
         Same keys; ``None`` where the two never part within the band.
     notes : tuple of str
         What the figures rest on that a user should hear of (:func:`resolution_notes`,
-        :func:`band_note`, :meth:`ModeConvergence.note`).
+        :func:`band_note`, the solve's own notes, :meth:`ModeConvergence.note`).
     convergence : ModeConvergence or None
         With ``check_hz`` (:func:`response_from_modes`): the modes up to the band's top
         against all of them.
@@ -325,6 +326,14 @@ def base_excited_system(model: FEModel, system: FESystem, exc: Excitation) -> Fr
     return free_system(system, Kp, Cp, Hp, P)
 
 
+def static_loads(model: FEModel, system: FESystem, exc: Excitation) -> np.ndarray:
+    """The loads of the residual correction, ``T^T [Kp, Cp, Hp]`` on the unknowns of
+    ``system.reduced()`` (:func:`cabdyn.fem.response.reduced_loads`): given to the modal
+    analysis (``static_rhs``), its factor solves them (``FEModes.static``)."""
+    pairs = [(i.mount, i.direction) for i in exc.inputs]
+    return reduced_loads(system, *base_input_matrices(model, pairs))
+
+
 def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
                         lumped: LumpedModel, exc: Excitation, *, residual: bool = True,
                         damping: str = "coupled",
@@ -346,7 +355,9 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
     exc : Excitation
         :func:`fe_excitation` of ``model``.
     residual, damping
-        As :func:`fe_response`.
+        As :func:`fe_response`.  The residual correction takes ``modes.static`` (the
+        static solution of :func:`static_loads` made by the eigen-solve) when given and
+        it passes its check (:func:`cabdyn.fem.response.modal_superposition`).
     check_hz : float, optional [Hz]
         Also superpose the modes up to this frequency alone and compare
         (:class:`ModeConvergence` in ``convergence``; a note when it exceeds
@@ -367,10 +378,11 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
         raise ModelError(f"the model has {modes.zero_modes} zero-frequency mode(s) on its "
                          "mounts: base excitation needs a cab restrained by its mounts")
     fs = base_excited_system(model, system, exc)
+    static = None if modes.static is None else modes.static.x[fs.dofs]
     top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
     fe = modal_superposition(fs, exc.frequencies, modes.shapes[fs.dofs], modes.eigenvalues,
                              modes.frequencies_hz, residual=residual, damping=damping,
-                             truncate=top)
+                             static=static, truncate=top)
     return compare_responses(model, lumped.replace(excitation=exc), exc, fe, check_hz)
 
 
@@ -415,7 +427,7 @@ def compare_responses(model: FEModel, lumped: LumpedModel, exc: Excitation,
                 fracs[key(name, dof, label)] = float(values[d, j])
                 dep[key(name, dof, label)] = departure(f, Hf[:, d, j], Hl[:, d, j])
     band = band_note(fe)
-    notes = resolution_notes(lumped, f) + ((band,) if band else ())
+    notes = resolution_notes(lumped, f) + ((band,) if band else ()) + tuple(fe.notes)
     convergence = None
     if fe.truncated is not None and check_hz is not None:
         convergence = mode_convergence(model, fe, points, S_in, weightings, check_hz)

@@ -283,17 +283,20 @@ def analyse(
         lumped_ready(lumped_mode_set(model, mass, lmodes))
     R = rigid_body_vectors(system.coords, mass.centroid_m)
     wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
-    at_least, known = None, None
+    at_least, known, loads = None, None, None
     if response and has_response(model):
+        from cabdyn.flexresponse import fe_excitation, static_loads
+
         progress(2, _STEPS, "counting the response's FE modes (Sturm count)")
         counted = response_modes(model, system)
         at_least, known = counted.modes, (counted.tau, counted.below)
+        loads = static_loads(model, system, fe_excitation(model))
     solved, solved_for = None, 0
     while True:
         need = max(wanted, at_least or 0)
         if need > solved_for:  # one solve for the cross-check and the response
             progress(2, _STEPS, f"FE modes ({need})")
-            solved = fe_modes(model, system, need, known_below=known)
+            solved = fe_modes(model, system, need, known_below=known, static_rhs=loads)
             solved_for = need
         fe = solved.lowest(wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
@@ -320,7 +323,8 @@ def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool
 
 
 def fe_modes(model: FEModel, system: FESystem, count: int, *,
-             known_below: tuple[float, int] | None = None) -> FEModes:
+             known_below: tuple[float, int] | None = None,
+             static_rhs: np.ndarray | None = None) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
     The solver's zero-mode criterion is relative to each mode's rounding level
@@ -334,9 +338,9 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
         The assembled matrices of ``model``.
     count : int
         Number of modes (lowest first).
-    known_below : (tau, below), optional
-        A Sturm count of the same pencil made already, for the eigen-solve to check
-        against (:func:`cabdyn.fem.analysis.modal_analysis`).
+    known_below, static_rhs
+        For the eigen-solve (:func:`cabdyn.fem.analysis.modal_analysis`): a Sturm count
+        of the same pencil made already, loads to solve statically with its factor.
 
     Returns
     -------
@@ -347,7 +351,8 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
     ModelError
         A mechanism: a floating mesh part or a mode below the zero tolerance.
     """
-    fe = modal_analysis(model, count, system=system, strict=False, known_below=known_below)
+    fe = modal_analysis(model, count, system=system, strict=False, known_below=known_below,
+                        static_rhs=static_rhs)
     if fe.mechanism is not None and (
         fe.mechanism.extra_modes == 0
         or fe.zero_modes > fe.expected_zero_modes
@@ -478,7 +483,8 @@ def point_response(result: CrossCheck) -> FlexResponse:
     It superposes :func:`response_mode_count` modes (counted by :func:`analyse` with
     ``response=True``, else here). When the run's eigen-solve returned that many
     (``solved_modes``, or ``fe_modes``) they are superposed
-    (:func:`cabdyn.flexresponse.response_from_modes`, no second eigen-solve), with
+    (:func:`cabdyn.flexresponse.response_from_modes`, no second eigen-solve, the residual
+    correction from the eigen-solve's factor when :func:`analyse` gave it the loads), with
     the convergence check of the modes up to the band's top against all of them;
     otherwise :func:`cabdyn.flexresponse.fe_response` solves them once. The response's
     notes say when the modes stop below the top or have not converged.

@@ -28,6 +28,7 @@ from cabdyn.fem.massprops import mass_properties
 from cabdyn.fem.modal import mechanism_report, solve_modes
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.rigid import participation, rigid_body_vectors
+from cabdyn.fem.static import StaticSolution
 from cabdyn.fem.sturm import SturmCheck
 from cabdyn.fem.system import FESystem, build_system
 
@@ -92,6 +93,10 @@ class FEModes:
     zero_thresholds : (k,) float [rad^2/s^2]
         A mode is a zero mode when ``|eigenvalue|`` is at most its threshold
         (:mod:`cabdyn.core.zero_modes`).
+    static : StaticSolution or None
+        ``K^-1 B`` of the ``static_rhs`` given to :func:`modal_analysis`, on the full DOF
+        numbering (as ``shapes``), from the eigen-solve's factor
+        (:mod:`cabdyn.fem.static`).
     """
 
     frequencies_hz: np.ndarray
@@ -109,6 +114,7 @@ class FEModes:
     mechanism: Mechanism | None
     sturm: SturmCheck | None = None
     zero_thresholds: np.ndarray | None = None
+    static: StaticSolution | None = None
 
     def lowest(self, k: int) -> FEModes:
         """The lowest ``k`` of these modes (all when there are fewer), sharing the arrays.
@@ -138,6 +144,7 @@ def modal_analysis(
     strict: bool = True,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
+    static_rhs: np.ndarray | None = None,
 ) -> FEModes:
     """Lowest natural modes of ``model`` with participation and zero-mode checks.
 
@@ -156,6 +163,9 @@ def modal_analysis(
         A Sturm count of the reduced pencil (``system.reduced()``,
         :func:`cabdyn.fem.modal.sturm_count`) for the solve to check against
         (:func:`cabdyn.fem.modal.solve_modes`).
+    static_rhs : (n_r, r) float, optional
+        Loads on the reduced unknowns (``T^T B``) whose static solution the solve makes
+        with its own factor (``FEModes.static``).
 
     Raises
     ------
@@ -179,7 +189,7 @@ def modal_analysis(
     settings = model.modes
     res = solve_modes(K_r, M_r, wanted, fixed=fixed, zero_tol_hz=settings.zero_tolerance_hz,
                       limits=SolveLimits(settings.max_iterations, settings.time_limit_s),
-                      progress=progress, known_below=known_below)
+                      progress=progress, known_below=known_below, static_rhs=static_rhs)
     shapes = np.asarray(red.expand(res.shapes))
     if mechanism is None and res.zero_modes > expected:
         mechanism = _zero_mode_mechanism(model, system, shapes[:, : res.zero_modes], expected)
@@ -193,7 +203,9 @@ def modal_analysis(
     pct = 100.0 * eff / np.where(totals > 0, totals, 1.0)
     return FEModes(res.frequencies_hz[:k], res.eigenvalues[:k], shapes[:, :k],
                    min(res.zero_modes, k), expected, centroid, gamma, eff, pct, totals,
-                   red.n_free, system.ndof, mechanism, res.sturm, res.zero_thresholds[:k])
+                   red.n_free, system.ndof, mechanism, res.sturm, res.zero_thresholds[:k],
+                   None if res.static is None
+                   else replace(res.static, x=np.asarray(red.expand(res.static.x))))
 
 
 def node_graph(model: FEModel) -> sp.csr_matrix:

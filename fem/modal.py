@@ -48,7 +48,7 @@ of zero modes beyond the rigid-body ones.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -68,9 +68,10 @@ from cabdyn.fem.shift_invert import (
     not_definite,
     solve_free,
 )
+from cabdyn.fem.static import StaticSolution, refined_static, static_direct
 from cabdyn.fem.sturm import GAP_RTOL, SturmCheck, checkpoint
 
-__all__ = ["MechanismReport", "ModalResult", "SolveLimits", "SturmCheck",
+__all__ = ["MechanismReport", "ModalResult", "SolveLimits", "StaticSolution", "SturmCheck",
            "count_modes_below", "default_shift", "mechanism_report", "solve_modes", "sturm_count"]
 
 GUARD = 3  # modes computed beyond the wanted ones: room for the Sturm checkpoint
@@ -101,6 +102,9 @@ class ModalResult:
         (:func:`cabdyn.core.zero_modes.zero_threshold`).
     sturm : SturmCheck or None
         The inertia count that confirmed the spectrum (``None`` without modes).
+    static : StaticSolution or None
+        ``K^-1 B`` of the ``static_rhs`` given to :func:`solve_modes` (full length,
+        zeros on the eliminated DOFs), made with the solve's own factor.
     """
 
     frequencies_hz: np.ndarray
@@ -111,6 +115,7 @@ class ModalResult:
     zero_tol_hz: float = 0.0
     zero_thresholds: np.ndarray | None = None
     sturm: SturmCheck | None = None
+    static: StaticSolution | None = None
 
 
 def _fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
@@ -240,19 +245,25 @@ def _deflated_modes(p: Problem, sigma: float, lam: np.ndarray, x: np.ndarray, mo
 
 
 def _verified(p: Problem, count: int, sigma: float | None,
-              known: tuple[float, int] | None = None,
-              ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck]:
+              known: tuple[float, int] | None = None, rhs: np.ndarray | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck, StaticSolution | None]:
     """Solve, check definiteness and the Sturm count; repair a mismatch (module docstring).
 
-    The factor at the shift is released before the counting factorisation (one factor
-    alive at a time) and made again only for a repair.
+    The static solution of ``rhs`` (if any) is made once, with the first solve's factor
+    and its Lanczos modes (:func:`cabdyn.fem.static.refined_static`; its accuracy rests
+    on its own backward error, not on those modes being the lowest).  The factor is then
+    released before any counting factorisation (one factor alive at a time) and made
+    again only for a repair.
     """
-    solves, shift, seen = 0, sigma, []
+    solves, shift, seen, static = 0, sigma, [], None
     for attempt in range(2):
         m = min(count + GUARD, p.n)
         s = solve_free(p, m, shift, seed=attempt)
         solves += s.solves
         sparse = s.factor is not None
+        if rhs is not None and static is None:
+            static = (refined_static(p.K, s.factor, s.sigma, s.lam, s.x, rhs) if sparse
+                      else static_direct(p.K, rhs, p.backend))
         if sparse:
             s.factor.release()
         lam, x = _sorted(s.lam, s.x)
@@ -260,7 +271,7 @@ def _verified(p: Problem, count: int, sigma: float | None,
             complete = not sparse and (lam.size < m or m == p.n)
             check, said = _sturm(p, lam, x, count, complete, s.below_shift, solves, known)
             if check is not None and check.passed:
-                return lam, x, s.sigma, check
+                return lam, x, s.sigma, check, static
             seen.append(said)
             missing = GUARD if check is None else (check.below_checkpoint
                                                    - check.computed_below_checkpoint)
@@ -292,6 +303,7 @@ def solve_modes(
     limits: SolveLimits | None = None,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
+    static_rhs: np.ndarray | None = None,
 ) -> ModalResult:
     """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``, Sturm-checked.
 
@@ -327,6 +339,10 @@ def solve_modes(
         computed below ``tau`` must be ``below`` (a mismatch is repaired or an error as
         for the solve's own checkpoint), and the solve makes no counting factorisation
         of its own.
+    static_rhs : (ndof, r) float, optional
+        Right-hand sides ``B`` whose static solution ``K^-1 B`` (on the DOFs kept) is
+        wanted: made with the shift-invert factor and iterative refinement
+        (:func:`cabdyn.fem.static.refined_static`), returned in ``static``.
 
     Returns
     -------
@@ -356,8 +372,9 @@ def solve_modes(
     user_lam = 0.0 if zero_tol_hz is None else float((2 * np.pi * zero_tol_hz) ** 2)
     p = Problem(kf, mf, backend or default_backend(), limits or SolveLimits(), progress,
                 start, user_lam, Steps(), pencil)
+    rhs = None if static_rhs is None else np.asarray(static_rhs, dtype=float)[idx]
     with solver_threads(p.backend):
-        lam, x, sigma, sturm = _verified(p, count, sigma, known_below)
+        lam, x, sigma, sturm, static = _verified(p, count, sigma, known_below, rhs)
     lam, x = lam[:count], x[:, :count]
     x = x / np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
     x = x * _sign_convention(x)
@@ -368,8 +385,12 @@ def solve_modes(
     freq = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
     freq[zero] = 0.0  # rounding-level values carry no information
     tol_hz = float(np.sqrt(thresholds.max()) / (2 * np.pi))
+    if static is not None:
+        full = np.zeros((n, static.x.shape[1]))
+        full[idx] = static.x
+        static = replace(static, x=full)
     return ModalResult(freq, lam, shapes, int(np.sum(zero)), float(sigma), tol_hz, thresholds,
-                       sturm)
+                       sturm, static)
 
 
 def count_modes_below(

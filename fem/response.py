@@ -53,6 +53,7 @@ from cabdyn.fem.elements.spring import offset_transform
 from cabdyn.fem.linalg import factorize
 from cabdyn.fem.modal import solve_modes
 from cabdyn.fem.model import FEModel
+from cabdyn.fem.static import backward_error
 from cabdyn.fem.system import FESystem
 
 DAMPING = ("modal", "coupled")
@@ -126,6 +127,17 @@ class FreeSystem:
     dofs: np.ndarray | None = None
 
 
+def reduced_loads(system: FESystem, Kp: sp.spmatrix, Cp: sp.spmatrix, Hp: sp.spmatrix
+                  ) -> np.ndarray:
+    """``T^T [Kp, Cp, Hp]`` on the unknowns left by the rigid links, ``(n_r, 3 m)``: the
+    loads whose static solution the residual correction needs, on the numbering of
+    ``system.reduced()`` (the modal analysis's); :func:`free_system`'s ``Kp, Cp, Hp``
+    are its rows of the free unknowns."""
+    red = system.reduction
+    B = sp.hstack([Kp, Cp, Hp], format="csr")
+    return np.asarray((B if red.identity else red.T.T @ B).toarray())
+
+
 def free_system(system: FESystem, Kp: sp.spmatrix, Cp: sp.spmatrix, Hp: sp.spmatrix,
                 P: sp.spmatrix) -> FreeSystem:
     """Reduce by the rigid links (``T^T A T``) and keep the free unknowns with energy."""
@@ -166,6 +178,9 @@ class BaseResponse:
         Whether the residual (static) correction was added.
     damping : str
         ``"modal"`` or ``"coupled"`` (modal path), ``"full"`` (direct solve).
+    notes : tuple of str
+        How the solve departed from its usual path (e.g. a static solution given for the
+        residual correction that failed its check and was made afresh).
     truncated_modes : int
         With ``truncate`` (:func:`modal_superposition`): the modes of the second,
         truncated superposition (0: none made).
@@ -181,6 +196,7 @@ class BaseResponse:
     mode_frequencies_hz: np.ndarray
     residual: bool
     damping: str
+    notes: tuple[str, ...] = ()
     truncated_modes: int = 0
     truncated: np.ndarray | None = None
 
@@ -260,6 +276,7 @@ def modal_response(fs: FreeSystem, frequencies: np.ndarray, count: int, *,
 def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndarray,
                         eigenvalues: np.ndarray, frequencies_hz: np.ndarray | None = None, *,
                         residual: bool = True, damping: str = "coupled",
+                        static: np.ndarray | None = None,
                         truncate: int | None = None) -> BaseResponse:
     """``H(w)`` by superposition of given modes (module docstring), no eigen-solve.
 
@@ -279,6 +296,12 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
         Add the residual (static) correction of the modes left out.
     damping : {"coupled", "modal"}
         All of ``Phi^T C Phi`` and ``Phi^T H Phi``, or their diagonals.
+    static : (n, 3 m) float, optional
+        ``K^-1 [Kp, Cp, Hp]`` on the free unknowns, made already (e.g. with the
+        eigen-solve's factor, :mod:`cabdyn.fem.static`): used for the residual correction
+        when its normwise backward error (:func:`cabdyn.fem.static.backward_error`) is
+        at most :data:`STATIC_CHECK` in every column, else ``K`` is factorised here and
+        the response's ``notes`` say so.
     truncate : int, optional
         Also superpose the lowest ``truncate`` modes alone (with their own residual
         correction) into ``truncated``: the same projections, a second set of small
@@ -311,8 +334,9 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
     w = 2.0 * np.pi * f[:, None, None]
     phiKp, phiCp, phiHp = phi.T @ fs.Kp, phi.T @ fs.Cp, phi.T @ fs.Hp
     Pphi = np.asarray(fs.P @ phi)
+    notes: tuple[str, ...] = ()
     if residual:
-        PKinvB = _static_part(fs)
+        PKinvB, notes = _static_part(fs, static)
         phiB = np.hstack([phiKp, phiCp, phiHp])
 
     def superpose(k: int) -> np.ndarray:
@@ -332,7 +356,13 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
     out = superpose(lam.size)
     k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
     return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
-                        residual, damping, k_t, superpose(k_t) if k_t else None)
+                        residual, damping, notes, k_t, superpose(k_t) if k_t else None)
+
+
+#: Largest normwise backward error (:func:`cabdyn.fem.static.backward_error`) of a given
+#: static solution (``modal_superposition(static=...)``) that the residual correction
+#: accepts: ten times the solver's own criterion (:data:`cabdyn.fem.static.STATIC_BACKWARD`).
+STATIC_CHECK = 1e-13
 
 
 def _split(R: np.ndarray, fs: FreeSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -340,15 +370,29 @@ def _split(R: np.ndarray, fs: FreeSystem) -> tuple[np.ndarray, np.ndarray, np.nd
     return R[:, :m], R[:, m:2 * m], R[:, 2 * m:]
 
 
-def _static_part(fs: FreeSystem) -> np.ndarray:
-    """``P K^-1 [Kp, Cp, Hp]`` from a factor of ``K``."""
+def _static_part(fs: FreeSystem, static: np.ndarray | None
+                 ) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``P K^-1 [Kp, Cp, Hp]`` from the given static solution when it passes its check,
+    else from a factor of ``K`` (with a note when a given one was rejected)."""
     B = np.hstack([fs.Kp, fs.Cp, fs.Hp])
+    notes: tuple[str, ...] = ()
+    if static is not None:
+        x = np.asarray(static, dtype=float)
+        if x.shape == B.shape:
+            worst = backward_error(fs.K, x, B)
+            if worst <= STATIC_CHECK:
+                return np.asarray(fs.P @ x), ()
+            found = f"its backward error is {worst:.2g}, more than {STATIC_CHECK:g}"
+        else:
+            found = f"it has shape {x.shape}, not {B.shape}"
+        notes = (f"the static solution of the eigen-solve for the residual correction was "
+                 f"rejected ({found}): K was factorised afresh",)
     try:
         solve = factorize(fs.K)
     except RuntimeError as exc:
         raise ModelError("the stiffness matrix on the mounts is singular: the residual "
                          "correction needs a cab restrained by its mounts") from exc
-    return np.asarray(fs.P @ solve(B))
+    return np.asarray(fs.P @ solve(B)), notes
 
 
 def _projected(A: sp.spmatrix, phi: np.ndarray) -> np.ndarray:

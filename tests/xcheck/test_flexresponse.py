@@ -332,7 +332,8 @@ def test_run_response_superposes_the_modes_below_1_25_times_the_band_top(tmp_pat
 def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monkeypatch):
     # analyse(response=True), as a run calls it, asks one eigen-solve for the response's
     # modes (39 on 0.5-80 Hz: those below 100 Hz) and cross-checks the lowest 24 of them;
-    # the response then superposes those 39 with no second solve.  Against
+    # the response then superposes those 39 with no second solve and no factorisation of
+    # K (the residual correction's K^-1 B comes from the eigen-solve's factor).  Against
     # separate solves: the same pencil solved twice by Lanczos agrees to rounding
     # (measured 2e-13 on the frequencies, 0 on a_v), so 1e-9 bounds the solver's
     # tolerance, not a missing or different mode.
@@ -349,7 +350,7 @@ def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monke
     assert merged.solved_modes.frequencies_hz.size == 39
     # the solve's Sturm check is the count made for the response (100 Hz), not its own
     assert merged.solved_modes.sturm.checkpoint == pytest.approx((2 * np.pi * 100.0) ** 2)
-    assert merged.solved_modes.sturm.passed
+    assert merged.solved_modes.sturm.passed and merged.solved_modes.static.converged
     assert merged.fe_modes.frequencies_hz.size == plain.fe_modes.frequencies_hz.size == 24
     np.testing.assert_allclose(merged.fe_modes.frequencies_hz, plain.fe_modes.frequencies_hz,
                                rtol=1e-9)
@@ -358,10 +359,11 @@ def test_run_solves_the_response_modes_with_the_cross_check_ones(tmp_path, monke
     from cabdyn.fem import response as fem_response
 
     monkeypatch.setattr(fem_response, "solve_modes", None)  # a second solve would fail
+    monkeypatch.setattr(fem_response, "factorize", None)  # and so would a factor of K
     got = pipeline.point_response(merged)
     monkeypatch.undo()
     ref = fe_response(model, modes=39)
-    assert got.fe.modes == 39
+    assert got.fe.modes == 39 and got.fe.notes == ()
     np.testing.assert_allclose(got.points[0].fe.a_v, ref.points[0].fe.a_v, rtol=1e-9)
     np.testing.assert_allclose(got.fe.transmissibility, ref.fe.transmissibility, rtol=1e-9,
                                atol=1e-9 * np.abs(ref.fe.transmissibility).max())
@@ -460,3 +462,53 @@ def test_modal_damping_is_projected_on_the_damped_dofs_only():
     np.testing.assert_allclose(got, phi.T @ dense @ phi, rtol=1e-13, atol=1e-12)
     assert _projected(sp.csr_matrix((n, n)), phi).shape == (k, k)
 
+
+def test_residual_correction_from_the_eigen_solve_factor_equals_a_factor_of_k_on_the_br400():
+    # The shipped cab: K^-1 B refined with the run's factor of K - sigma M (and its 63
+    # Lanczos modes) against the factorisation of K the residual correction made before.
+    # Both are backward stable (backward errors 6e-17 and 4e-17); measured a_v 2.9e-13 and
+    # RMS 4.5e-13 apart, so 1e-10 is the bound with room, not the solver's limit.
+    from dataclasses import replace
+
+    from cabdyn import pipeline
+    from cabdyn.flexresponse import response_from_modes
+
+    model = pipeline.load_model(pipeline.builtin_fe_model_path())
+    result = pipeline.analyse(model, response=True)
+    solved = result.solved_modes or result.fe_modes
+    assert solved.static.method == "refined" and solved.static.converged
+    got = pipeline.point_response(result)
+    assert got.fe.notes == ()
+    ref = response_from_modes(model, result.system,
+                              replace(solved, static=None).lowest(result.response_modes),
+                              result.lumped, fe_excitation(model))
+    for a, b in zip(got.points, ref.points):
+        np.testing.assert_allclose(a.fe.a_v, b.fe.a_v, rtol=1e-10)
+        np.testing.assert_allclose(a.fe.rms, b.fe.rms, rtol=1e-10)
+        np.testing.assert_allclose(a.fe.weighted_rms, b.fe.weighted_rms, rtol=1e-10)
+
+
+def test_a_static_solution_that_fails_its_check_is_made_afresh_with_a_note(box):
+    # A static solution off by 1e-6 relative has a backward error far above STATIC_CHECK:
+    # the residual correction factorises K as without one and says so.
+    from cabdyn.fem.response import modal_superposition
+
+    system = build_system(box)
+    exc = fe_excitation(box)
+    from cabdyn.flexresponse import base_excited_system
+
+    fs = base_excited_system(box, system, exc)
+    from cabdyn.fem.modal import solve_modes
+
+    res = solve_modes(fs.K, fs.M, 30)
+    B = np.hstack([fs.Kp, fs.Cp, fs.Hp])
+    exact = np.linalg.solve(fs.K.toarray(), B)
+    f = exc.frequencies
+    plain = modal_superposition(fs, f, res.shapes, res.eigenvalues)
+    good = modal_superposition(fs, f, res.shapes, res.eigenvalues, static=exact)
+    bad = modal_superposition(fs, f, res.shapes, res.eigenvalues, static=exact * (1 + 1e-6))
+    assert plain.notes == () == good.notes
+    assert len(bad.notes) == 1 and "K was factorised afresh" in bad.notes[0]
+    np.testing.assert_array_equal(bad.transmissibility, plain.transmissibility)
+    np.testing.assert_allclose(good.transmissibility, plain.transmissibility, rtol=1e-9,
+                               atol=1e-9 * np.abs(plain.transmissibility).max())
