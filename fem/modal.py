@@ -177,7 +177,10 @@ def _reduced(K: sp.spmatrix, M: sp.spmatrix, fixed: np.ndarray | None
 
 
 def _sorted(lam: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    order = np.argsort(lam)
+    """Ascending; the arrays themselves when they already are (no ``(n, k)`` copy)."""
+    order = np.argsort(lam, kind="stable")
+    if np.array_equal(order, np.arange(lam.size)):
+        return lam, x
     return lam[order], x[:, order]
 
 
@@ -267,6 +270,7 @@ def _verified(p: Problem, count: int, sigma: float | None,
         if sparse:
             s.factor.release()
         lam, x = _sorted(s.lam, s.x)
+        s = replace(s, lam=lam, x=x, factor=None)  # the unsorted modes are not kept beside
         for deflation in range(MAX_DEFLATIONS + 1):
             complete = not sparse and (lam.size < m or m == p.n)
             check, said = _sturm(p, lam, x, count, complete, s.below_shift, solves, known)
@@ -376,15 +380,21 @@ def solve_modes(
     with solver_threads(p.backend):
         lam, x, sigma, sturm, static = _verified(p, count, sigma, known_below, rhs)
     lam, x = lam[:count], x[:, :count]
-    x = x / np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
-    x = x * _sign_convention(x)
-    shapes = np.zeros((n, x.shape[1]))
-    shapes[idx] = x
+    # normalised and signed in place: no (n, k) copies beside the solver's (1 GB each for
+    # 120 modes of a 1 M DOF cab)
+    x /= np.sqrt(np.einsum("ik,ik->k", x, mf @ x))
+    x *= _sign_convention(x)
     thresholds = zero_threshold(mode_scales(kf, mf, x), zero_tol_hz)
     zero = zero_mask(lam, thresholds)
     freq = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
     freq[zero] = 0.0  # rounding-level values carry no information
     tol_hz = float(np.sqrt(thresholds.max()) / (2 * np.pi))
+    if idx.size == n:
+        shapes = x
+    else:
+        shapes = np.zeros((n, x.shape[1]))
+        shapes[idx] = x
+    del x
     if static is not None:
         full = np.zeros((n, static.x.shape[1]))
         full[idx] = static.x
