@@ -66,9 +66,11 @@ FRAC_THRESHOLD = 0.9
 MAGNITUDE_THRESHOLD = 0.2
 #: Share of the largest band level below which a band is not compared.
 SIGNIFICANT = 1e-3
-#: Relative change of ``a_v`` or of an RMS at a point, between the modes up to the band's
-#: top and all the modes superposed, above which the response warns that its modes have
-#: not converged (:class:`ModeConvergence`).
+#: Relative change of ``a_v`` at a point, between the modes up to the band's top and all
+#: the modes superposed, above which the response warns that its modes have not converged
+#: (:class:`ModeConvergence`; the RMS changes are reported beside it, not checked: what
+#: the modes above the top add to one DOF's RMS is a pessimistic bound of the truncation
+#: error, 2.2e-3 on the built-in cab's vertical seat RMS against an actual 1.5e-4).
 CONVERGENCE_RTOL = 1e-3
 #: Names a point may not take in the JSON report of ``cabdyn response``.
 RESERVED = ("model", "frequencies_hz", "dof_names", "weightings", "inputs", "method",
@@ -141,7 +143,9 @@ class ModeConvergence:
     rms_change : dict of str to dict of str to float
         Per point and DOF, the same for the RMS (0 where the RMS is 0).
     largest : float
-        The largest of them.
+        The largest of them (a_v and RMS).
+    largest_a_v : float
+        The largest ``a_v`` change: the one checked.
     """
 
     band_top_hz: float
@@ -152,17 +156,21 @@ class ModeConvergence:
     largest: float
 
     @property
+    def largest_a_v(self) -> float:
+        return max(self.a_v_change.values(), default=0.0)
+
+    @property
     def converged(self) -> bool:
-        """``largest`` is at most :data:`CONVERGENCE_RTOL`."""
-        return self.largest <= CONVERGENCE_RTOL
+        """``largest_a_v`` is at most :data:`CONVERGENCE_RTOL`."""
+        return self.largest_a_v <= CONVERGENCE_RTOL
 
     def note(self) -> str | None:
         """The warning when not converged."""
         if self.converged:
             return None
         return (f"the response may not have converged in its modes: the modes above the "
-                f"band's top ({self.band_top_hz:.4g} Hz) change a_v or an RMS at a point by "
-                f"{self.largest:.2g} (relative, more than {CONVERGENCE_RTOL:g}) beyond their "
+                f"band's top ({self.band_top_hz:.4g} Hz) change a_v at a point by "
+                f"{self.largest_a_v:.2g} (relative, more than {CONVERGENCE_RTOL:g}) beyond their "
                 f"static part ({self.modes_to_top} modes up to the top against all "
                 f"{self.modes}); compare with more modes (cabdyn response --modes N)")
 
@@ -171,7 +179,8 @@ class ModeConvergence:
         return {"band_top_hz": self.band_top_hz, "modes": self.modes,
                 "modes_to_band_top": self.modes_to_top, "a_v_change": self.a_v_change,
                 "rms_change": self.rms_change, "largest_change": self.largest,
-                "tolerance": CONVERGENCE_RTOL, "converged": self.converged}
+                "largest_a_v_change": self.largest_a_v, "tolerance": CONVERGENCE_RTOL,
+                "converged": self.converged}
 
 
 @dataclass(frozen=True, eq=False)

@@ -469,8 +469,9 @@ MAX_RESPONSE_MODES = 240
 #: band's top (at least ``cabdyn response``'s 30, at most :data:`MAX_RESPONSE_MODES`):
 #: the modes above the top still add to the response inside the band beyond their
 #: static part (the residual correction); the response checks that those between the
-#: top and this frequency change ``a_v`` and the RMS by less than
-#: :data:`cabdyn.flexresponse.CONVERGENCE_RTOL` (:class:`cabdyn.flexresponse.ModeConvergence`).
+#: top and this frequency change ``a_v`` by less than
+#: :data:`cabdyn.flexresponse.CONVERGENCE_RTOL` and reports what they change in the RMS
+#: (:class:`cabdyn.flexresponse.ModeConvergence`).
 #: On the BR-400 cab as shipped the 47 modes to 83.5 Hz give ``a_v`` within 2.6e-5 of
 #: 240 modes.
 RESPONSE_FACTOR = 1.25

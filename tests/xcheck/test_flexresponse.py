@@ -373,7 +373,7 @@ def test_run_response_checks_its_modes_against_those_to_the_band_top(tmp_path, m
     # The convergence check: a_v and the RMS with the modes up to the band top (their own
     # residual correction) against all superposed, both from one solve; equal to a separate
     # superposition of the lowest k_top modes (1e-12: the same arithmetic on leading
-    # blocks).  Over CONVERGENCE_RTOL it is a note.
+    # blocks).  An a_v change over CONVERGENCE_RTOL is a note.
     from cabdyn import flexresponse, pipeline
 
     model = load_fe_model(excited_box(tmp_path / "b", stop=80.0))
@@ -396,8 +396,10 @@ def test_run_response_checks_its_modes_against_those_to_the_band_top(tmp_path, m
     largest = max([*conv.a_v_change.values(),
                    *(v for d in conv.rms_change.values() for v in d.values())])
     assert conv.largest == largest
-    assert (conv.note() is None) == (largest <= flexresponse.CONVERGENCE_RTOL)
-    monkeypatch.setattr(flexresponse, "CONVERGENCE_RTOL", 0.5 * largest)
+    # the check is on a_v (the RMS changes are reported only)
+    assert conv.largest_a_v == max(conv.a_v_change.values())
+    assert (conv.note() is None) == (conv.largest_a_v <= flexresponse.CONVERGENCE_RTOL)
+    monkeypatch.setattr(flexresponse, "CONVERGENCE_RTOL", 0.5 * conv.largest_a_v)
     noted = pipeline.point_response(result)
     assert any("may not have converged in its modes" in n for n in noted.notes)
 
