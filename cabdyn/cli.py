@@ -110,13 +110,27 @@ def _end_without_teardown() -> None:
     It runs after the interpreter has joined its threads and run every other exit
     handler; what it skips is only the teardown of the loaded modules (0.2-0.3 s with
     scipy and matplotlib loaded, measured), which a finished command does not need.
+    Output that cannot be written (a full disk) makes a successful status 120, as
+    Python's own exit does, with one line on stderr; a reader that has gone (a closed
+    pipe) makes it 1, quietly, as :func:`main` does.
     """
-    for stream in (sys.stdout, sys.stderr):
+    status = _EXIT_STATUS[0]
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        status = status or 1
+    except (OSError, ValueError) as exc:
+        status = status or 120
         try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+            print(f"cabdyn: error: the output could not be written: "
+                  f"{getattr(exc, 'strerror', None) or exc}", file=sys.stderr)
+        except (OSError, ValueError):
             pass
-    os._exit(_EXIT_STATUS[0])
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError):  # nowhere left to say anything
+        pass
+    os._exit(status)
 
 
 def console() -> None:

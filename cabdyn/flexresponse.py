@@ -389,6 +389,8 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
     fs = base_excited_system(model, system, exc)
     static = None if modes.static is None else modes.static.x[fs.dofs]
     top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
+    if top is not None and not 0 < top < modes.frequencies_hz.size:
+        top = check_hz = None  # no mode above the top (or none below): nothing to compare
     fe = modal_superposition(fs, exc.frequencies, modes.shapes[fs.dofs], modes.eigenvalues,
                              modes.frequencies_hz, residual=residual, damping=damping,
                              static=static, truncate=top)
@@ -439,14 +441,14 @@ def compare_responses(model: FEModel, lumped: LumpedModel, exc: Excitation,
     notes = resolution_notes(lumped, f) + ((band,) if band else ()) + tuple(fe.notes)
     convergence = None
     if fe.truncated is not None and check_hz is not None:
-        convergence = mode_convergence(model, fe, points, S_in, weightings, check_hz)
+        convergence = mode_convergence(fe, points, S_in, weightings, check_hz)
         said = convergence.note()
         notes += (said,) if said else ()
     return FlexResponse(f, tuple(labels), tuple(points), fe, lumped, weightings, fracs, dep,
                         notes, convergence)
 
 
-def mode_convergence(model: FEModel, fe: BaseResponse, points: list[PointComparison],
+def mode_convergence(fe: BaseResponse, points: list[PointComparison],
                      S_in: np.ndarray, weightings: tuple[str, ...],
                      top_hz: float) -> ModeConvergence:
     """``a_v`` and the RMS at each point from ``fe.truncated`` against ``fe``'s own."""

@@ -638,9 +638,10 @@ def run(
         except BaseException:
             overview.cancel()  # no worker may write into the staging folder once it goes
             raise
-        images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque,
-                               overview=overview)
+        images = None
         try:
+            images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque,
+                                   overview=overview)
             limit = None
             if limit_scale and stiffness_scale == 1.0:
                 scale = stiff_limit_scale(result, limit_scale)
@@ -658,6 +659,7 @@ def run(
                                 inputs=run_inputs(result.model, command), pdf=pdf,
                                 response=response)
         except BaseException:
-            images[0].cancel()  # no worker may write into the staging folder once it goes
+            # no worker may write into the staging folder once it goes
+            (overview if images is None else images[0]).cancel()
             raise
     return result, RunResult(Path(out), files)

@@ -271,6 +271,7 @@ class Canvas:
         if self._base is not None and _same_mesh(self._base[0], modes):
             return self._base[1]
         pl = self.plotter
+        self._base = None  # until the new one is complete
         pl.clear_actors()
         pts = np.asarray(modes.points, dtype=float)
         add_undeformed(pl, self.pv, pts, modes.cells, outline(self.pv, pts, modes.cells),

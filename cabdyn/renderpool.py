@@ -7,7 +7,7 @@ caller) that imports pyvista and opens its off-screen windows while the caller
 is still analysing; it renders one mode per job (its views, the sheet tiled
 from them and, if asked, the GIF) and writes the files itself.  The pictures
 are those :func:`cabdyn.render.render_modes` draws in-process, pixel for pixel:
-every image starts from an empty scene in a window warmed up the same way.
+every image is what a fresh window, warmed up the same way, draws (:class:`cabdyn.render.Canvas`).
 
 With ``workers=0`` nothing is started and the same jobs run in the caller's
 process when their results are collected.

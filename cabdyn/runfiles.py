@@ -130,7 +130,7 @@ def preload_charts() -> threading.Thread:
             for name in ("scipy.optimize", "matplotlib.figure",
                          "matplotlib.backends.backend_agg"):
                 importlib.import_module(name)
-        except ImportError:  # the run's own import raises it where it is handled
+        except Exception:  # the run's own import raises it again where it is handled
             pass
 
     thread = threading.Thread(target=load, name="cabdyn-preload-charts", daemon=True)

@@ -338,8 +338,8 @@ def solve_modes(
     known_below : (tau, below), optional
         A Sturm count of the same pencil made before (:func:`sturm_count`: ``below``
         eigenvalues below ``tau`` [rad^2/s^2]).  When it covers the wanted modes
-        (``count <= below <= count + GUARD``, no computed eigenvalue within
-        :data:`cabdyn.fem.sturm.GAP_RTOL` of ``tau``) it is the Sturm check: the modes
+        (``count <= below``, at most the modes computed, and no computed eigenvalue
+        within :data:`cabdyn.fem.sturm.GAP_RTOL` of ``tau``) it is the Sturm check: the modes
         computed below ``tau`` must be ``below`` (a mismatch is repaired or an error as
         for the solve's own checkpoint), and the solve makes no counting factorisation
         of its own.

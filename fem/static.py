@@ -21,10 +21,12 @@ The refinement stops when the normwise backward error of every column
 (:func:`backward_error`) is at most :data:`STATIC_TARGET`, when its corrections stop
 shrinking (by half a step: the rounding floor, or too slow a contraction) or after
 :data:`MAX_REFINEMENT_STEPS` steps.  It has converged when that backward error is at
-most :data:`STATIC_BACKWARD`; otherwise the solution is returned marked not converged
-(the caller then factorises ``K`` itself and says so).  Measured on the BR-400 cab as
-shipped: corrections 6.5e-5, 2e-8, 1.9e-10 of the solution, backward error 3e-17 (a
-Cholesky factor of ``K``: 4e-17), the two solutions within 1.3e-10 relative.
+most :data:`STATIC_BACKWARD`; otherwise the solution is returned marked not converged.
+Its user checks it again on its own system (:mod:`cabdyn.fem.response`: the backward
+error at most ``STATIC_CHECK``) and factorises ``K`` itself, with a note, when it fails.
+Measured on the BR-400 cab as shipped (60 modes): 2 steps, backward error 6.3e-17 (a
+Cholesky factor of ``K``: 4e-17), ``a_v`` at the seat 2.9e-13 from that of the direct
+solution.
 
 References
 ----------

@@ -71,6 +71,20 @@ def test_console_ends_with_mains_status_after_every_exit_handler() -> None:
     assert proc.stderr == "handler ran\n"
 
 
+def test_console_output_that_cannot_be_written_is_not_a_success() -> None:
+    # The last part of stdout is written by the exit handler's flush: on a full disk it
+    # fails, and the command must then say so and not end with 0 (Python's own: 120).
+    proc = _console("import io\n"
+                    "class Full(io.TextIOBase):\n"
+                    "    def writable(self): return True\n"
+                    "    def write(self, s): return len(s)\n"
+                    "    def flush(self): raise OSError(28, 'No space left on device')\n"
+                    "c.main = lambda: (setattr(sys, 'stdout', Full()), 0)[1]")
+    assert proc.returncode == 120
+    assert proc.stderr == ("cabdyn: error: the output could not be written: "
+                           "No space left on device\n")
+
+
 def test_console_keeps_argparse_and_uncaught_error_statuses() -> None:
     usage = _console("c.main = lambda: c.build_parser().parse_args(['fly'])")
     assert usage.returncode == 2 and "invalid choice" in usage.stderr

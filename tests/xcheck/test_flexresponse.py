@@ -399,6 +399,10 @@ def test_run_response_checks_its_modes_against_those_to_the_band_top(tmp_path, m
     # the check is on a_v (the RMS changes are reported only)
     assert conv.largest_a_v == max(conv.a_v_change.values())
     assert (conv.note() is None) == (conv.largest_a_v <= flexresponse.CONVERGENCE_RTOL)
+    # with no solved mode above the top there is nothing to compare: no check, no claim
+    below = flexresponse.response_from_modes(model, result.system, modes.lowest(k_top),
+                                             result.lumped, exc, check_hz=80.0)
+    assert below.convergence is None
     monkeypatch.setattr(flexresponse, "CONVERGENCE_RTOL", 0.5 * conv.largest_a_v)
     noted = pipeline.point_response(result)
     assert any("may not have converged in its modes" in n for n in noted.notes)
@@ -433,9 +437,13 @@ def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path):
     canvas.draw()  # places the axis labels and ticks
     renderer = canvas.get_renderer()
     texts = [ax.title, ax.xaxis.label, ax.yaxis.label, ax.get_legend()]
-    texts += [t for t in ax.get_xticklabels() + ax.get_yticklabels()
-              if t.get_visible() and t.get_text()
-              and ax.get_ylim()[0] <= t.get_position()[1] <= ax.get_ylim()[1]]
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    xticks = [t for t in ax.get_xticklabels()
+              if t.get_visible() and t.get_text() and x0 <= t.get_position()[0] <= x1]
+    yticks = [t for t in ax.get_yticklabels()
+              if t.get_visible() and t.get_text() and y0 <= t.get_position()[1] <= y1]
+    assert len(xticks) >= 4 and len(yticks) >= 3  # the labels the margins must hold
+    texts += xticks + yticks
     width, height = canvas.get_width_height()
     for t in texts:
         box = t.get_window_extent(renderer)
