@@ -282,6 +282,8 @@ def run_run(args: argparse.Namespace) -> int:
                               opaque=args.opaque, command=command_line(), pool=pool,
                               units=args.units, pdf=args.pdf)
     show_notes(result.model)
+    for note in written.notes:  # the response's: its modes, its frequency grid
+        print(f"cabdyn: note: response: {note}", file=sys.stderr)
     print(comparison_table(result))
     print(f"{len(written.files)} files in {written.out} ({time.monotonic() - start:.1f} s); "
           f"report: {Path(written.out) / 'report.html'}")

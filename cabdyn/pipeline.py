@@ -662,4 +662,5 @@ def run(
             # no worker may write into the staging folder once it goes
             (overview if images is None else images[0]).cancel()
             raise
-    return result, RunResult(Path(out), files)
+    notes = () if response is None else tuple(response.notes)
+    return result, RunResult(Path(out), files, notes)

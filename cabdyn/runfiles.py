@@ -52,10 +52,12 @@ def staged_output(out: str | Path) -> AbstractContextManager[Path]:
 
 @dataclass(frozen=True)
 class RunResult:
-    """Files written by a run (relative to the output directory ``out``)."""
+    """Files written by a run (relative to the output directory ``out``), and the notes
+    of its response at the points (also in ``results.json`` and the report)."""
 
     out: Path
     files: tuple[Path, ...]
+    notes: tuple[str, ...] = ()
 
 
 def write_outputs(

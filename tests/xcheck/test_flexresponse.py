@@ -408,6 +408,21 @@ def test_run_response_checks_its_modes_against_those_to_the_band_top(tmp_path, m
     assert any("may not have converged in its modes" in n for n in noted.notes)
 
 
+def test_run_prints_the_response_notes(tmp_path, monkeypatch, capsys):
+    # cabdyn run says on the terminal what its response's notes say in results.json (a
+    # tolerance of 0 makes the mode-convergence check note whatever the modes add)
+    from cabdyn import flexresponse
+
+    monkeypatch.setattr(flexresponse, "CONVERGENCE_RTOL", 0.0)
+    out = tmp_path / "out"
+    model = excited_box(tmp_path / "b", stop=80.0)
+    assert main(["run", str(model), "--out", str(out), "--workers", "0", "--no-limit"]) == 0
+    notes = json.loads((out / "results.json").read_text())["response"]["notes"]
+    assert any("may not have converged in its modes" in n for n in notes)
+    err = capsys.readouterr().err.splitlines()
+    assert all(f"cabdyn: note: response: {n}" in err for n in notes)
+
+
 def test_point_figure_states_the_rms_weighted_rms_and_a_v(tmp_path):
     # The figure's legend and title carry the response's own numbers (RMS by the
     # trapezoid, ISO 2631-1 weighted RMS, a_v), formatted to 3 significant digits.
