@@ -8,8 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from cabdyn.core.mounts import DOFS
 from cabdyn.flexresponse import PointComparison
 
@@ -82,12 +80,8 @@ def plot_point_comparison(frequencies, pc: PointComparison, dof_names: tuple[str
     """
     fig = point_figure(frequencies, pc, dof_names, weightings)
     if Path(path).suffix.lower() == ".png":
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from cabdyn.plots import save_figure
 
-        from cabdyn.pngfile import write_png
-
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        return write_png(np.asarray(canvas.buffer_rgba())[..., :3], path)
+        return save_figure(fig, path)
     fig.savefig(path, metadata={"Software": None})
     return Path(path)

@@ -632,14 +632,10 @@ def run(
                 submit_lumped_overview(modes, stage, pool=pool, opaque=opaque).items)
             preload_charts()
 
+        images = None
         try:
             result = analyse(load_model(path, units), stiffness_scale=stiffness_scale,
                              progress=progress, response=True, lumped_ready=lumped_ready)
-        except BaseException:
-            overview.cancel()  # no worker may write into the staging folder once it goes
-            raise
-        images = None
-        try:
             images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque,
                                    overview=overview)
             limit = None

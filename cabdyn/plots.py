@@ -28,8 +28,9 @@ def _figure(figsize: tuple[float, float]):
     return Figure(figsize=figsize, dpi=_DPI)
 
 
-def _save(fig, path: str | Path) -> Path:
-    """Draw with Agg and write the RGB pixels (:mod:`cabdyn.pngfile`: no metadata)."""
+def save_figure(fig, path: str | Path) -> Path:
+    """Draw ``fig`` with Agg and write its RGB pixels as a PNG (:mod:`cabdyn.pngfile`: no
+    metadata, the same pixels give the same bytes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from cabdyn.pngfile import write_png
@@ -156,7 +157,7 @@ def mac_heatmap(
     """
     fig = heatmap_figure(mac, row_labels=row_labels, col_labels=col_labels, title=title,
                          highlight=highlight, muted=muted, muted_note=muted_note)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_matrix_csv(matrix: np.ndarray, path: str | Path, *, row_labels: Sequence[str],
@@ -212,7 +213,7 @@ def frequency_chart(
     ax.set_title("Mount modes: FE vs lumped")
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def cross_check_charts(

@@ -177,20 +177,16 @@ def submit_overview(pool: RenderPool | None, modes: ModeSet, path: Path, *,
 def submit_modes(pool: RenderPool | None, modes: ModeSet, out: Path, *,
                  views: tuple[str, ...], sheet: bool = True, gif: bool = False,
                  gif_frames: int = 16, opaque: bool = False,
-                 overview: tuple[ModeSet, Path] | Pending | None = None) -> Pending:
-    """Hand every mode of ``modes`` (and an optional overview sheet) to ``pool``.
+                 overview: Pending | None = None) -> Pending:
+    """Hand every mode of ``modes`` to ``pool``.
 
     Each job gets only its own mode, so that little is sent to the worker.
-    ``overview`` is a mode set and the sheet's path, or the jobs of an overview
-    already handed to the pool (:func:`submit_overview`), which come first.
+    ``overview``: the jobs of an overview sheet already handed to the pool
+    (:func:`submit_overview`), which come first in the result.
     """
     pool = pool or RenderPool(0)
     out.mkdir(parents=True, exist_ok=True)
-    pending = Pending()
-    if isinstance(overview, Pending):
-        pending.items.extend(overview.items)
-    elif overview is not None:  # the longest job first
-        pending.items.extend(submit_overview(pool, *overview, opaque=opaque).items)
+    pending = Pending(list(overview.items) if overview is not None else [])
     for i in range(modes.count):
         pending.items.append(pool.submit(mode_job, subset(modes, i), 0, out, views=views,
                                          sheet=sheet, gif=gif, gif_frames=gif_frames,
