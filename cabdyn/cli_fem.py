@@ -30,13 +30,13 @@ def register(subparsers: Any) -> None:
     p = sub.add_parser("mass", help="mass, centroid and inertia tensor of an FE model",
                        description="Mass properties from the assembled mass matrix, by set; "
                                    "for a deck also the grid point weight generator table.")
-    _model_argument(p)
+    model_argument(p)
     p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
     add_units(p)
     p.set_defaults(handler=run_mass)
     p = sub.add_parser("modes", help="natural modes of an FE model",
                        description="Natural frequencies and effective masses of an FE model.")
-    _model_argument(p)
+    model_argument(p)
     add_units(p)
     p.add_argument("--count", type=positive_int, default=None,
                    help="number of modes (default: [modes] count of the file)")
@@ -82,7 +82,8 @@ def show_deck_warnings(model: Any) -> None:
         print(f"cabdyn: warning: {w}", file=sys.stderr)
 
 
-def _model_argument(p: argparse.ArgumentParser) -> None:
+def model_argument(p: argparse.ArgumentParser) -> None:
+    """The optional FILE argument of the commands that default to the built-in cab."""
     p.add_argument("model", metavar="FILE", nargs="?", default=None,
                    help=MODEL_HELP + "; default: the built-in BR-400 cab "
                         "(meshes/br400/cab.toml)")

@@ -20,11 +20,13 @@ DEFAULT_THRESHOLD_TEXT = "0.3"
 
 def register(subparsers: Any) -> None:
     """Add the ``compare``, ``render`` and ``run`` commands to ``subparsers``."""
+    from cabdyn.cli_fem import model_argument
+
     p = subparsers.add_parser(
         "compare", help="cross-check the FE modes of a cab with its lumped model",
         description="FE mass properties -> lumped model; FE modes projected on the rigid-body "
                     "DOF; MAC matrix; one-to-one pairing; frequency errors.")
-    _model_argument(p)
+    model_argument(p)
     p.add_argument("--json", action="store_true", help="print a JSON object instead of tables")
     _common(p)
     p.set_defaults(handler=run_compare)
@@ -34,7 +36,7 @@ def register(subparsers: Any) -> None:
         description="Isometric, front, side and top views and a four-view sheet per mode; "
                     "on the built-in BR-400 cab when FILE is omitted.",
         epilog="example: cabdyn render meshes/br400/cab.toml --out images")
-    _model_argument(p)
+    model_argument(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--modes", type=positive_int, default=None, metavar="N",
                    help="render the first N FE modes (default: the paired mount modes and "
@@ -52,7 +54,7 @@ def register(subparsers: Any) -> None:
                     "files and an HTML/Markdown report (and a PDF with --pdf); on the built-in "
                     "BR-400 cab when FILE is omitted.  All files are written or none.",
         epilog="example: cabdyn run --out results")
-    _model_argument(p)
+    model_argument(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--gif", action="store_true", help="also write an animated GIF per mode")
     p.add_argument("--thesis", action=argparse.BooleanOptionalAction, default=None,
@@ -67,12 +69,6 @@ def register(subparsers: Any) -> None:
                         "report")
     _common(p, threshold=False)
     p.set_defaults(handler=run_run)
-
-
-def _model_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", metavar="FILE", nargs="?", default=None,
-                   help="FE model file (TOML) or deck (.bdf/.dat/.nas/.inp); default: the "
-                        "built-in BR-400 cab")
 
 
 def _picture_options(p: argparse.ArgumentParser) -> None:
