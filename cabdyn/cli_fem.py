@@ -49,7 +49,11 @@ def register(subparsers: Any) -> None:
                                    "supports) as a Nastran deck (SOL 103) or a CalculiX/Abaqus "
                                    "deck with a *FREQUENCY step, in SI units.")
     p.add_argument("model", metavar="FILE", help=MODEL_HELP)
-    p.add_argument("--format", required=True, choices=("bdf", "inp"), help="deck format")
+    p.add_argument("--format", required=True, choices=("bdf", "inp", "ccx"),
+                   help="deck format: bdf (Nastran), inp (Abaqus: beams as *BEAM GENERAL "
+                        "SECTION), ccx (an .inp that CalculiX 2.20 runs: beams as *BEAM "
+                        "SECTION of their shape, BOX/PIPE on B32R; a model CalculiX cannot "
+                        "take, such as a beam given by area, iy, iz, j alone, is an error)")
     p.add_argument("--out", required=True, metavar="PATH", help="the deck to write")
     add_units(p)
     p.set_defaults(handler=run_export)
@@ -274,7 +278,12 @@ def run_export(args: argparse.Namespace) -> int:
     if args.format == "bdf":
         from cabdyn.fem.io.nastran_write import write_nastran as write
     else:
-        from cabdyn.fem.io.abaqus_write import write_abaqus as write
+        from functools import partial
+
+        from cabdyn.fem.io.abaqus_write import write_abaqus
+
+        write = partial(write_abaqus,
+                        dialect="calculix" if args.format == "ccx" else "abaqus")
     for note in write(model, out):
         print(f"cabdyn: note: {note}", file=sys.stderr)
     print(out)

@@ -54,7 +54,7 @@ from cabdyn.fem.placement import Locator, default_tolerance, missing_set_message
 from cabdyn.fem.points import parse_points_fe
 
 if TYPE_CHECKING:
-    from cabdyn.fem.sections import Section
+    from cabdyn.fem.sections import Section, Shape
 
 #: Shortest admissible beam as a fraction of the bounding-box diagonal.
 MIN_BEAM_LENGTH = 1e-9
@@ -288,7 +288,7 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
                 claimed: np.ndarray) -> BeamProperty:
     name, by_type = _claim_cells(t, mesh, claimed, ("line",))
     material = _material(t, materials)
-    section = parse_section(t.table("section"), material.poisson_ratio)
+    section, shape = parse_shaped_section(t.table("section"), material.poisson_ratio)
     orientation = t.array("orientation", (3,))
     t.done()
     ids, lines = by_type["line"]
@@ -314,7 +314,7 @@ def _parse_beam(t: Table, mesh: Mesh, materials: dict[str, Material],
         raise t.error("orientation", f"orientation is parallel to beam cell {ids[e]} of set "
                                      f"{name!r} (nodes {lines[e, 0]}-{lines[e, 1]}, axis "
                                      f"{direction}); expected a vector not along any beam axis")
-    return BeamProperty(name, material, section, orientation / norm, lines, ids)
+    return BeamProperty(name, material, section, orientation / norm, lines, ids, shape)
 
 
 #: Standard section shapes: constructor in :mod:`cabdyn.fem.sections` and its size keys.
@@ -329,6 +329,12 @@ _TAKES_NU = ("rectangle", "round_tube", "circle")
 
 
 def parse_section(t: Table, nu: float = 0.3) -> Section:
+    """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``
+    (:func:`parse_shaped_section` without the shape)."""
+    return parse_shaped_section(t, nu)[0]
+
+
+def parse_shaped_section(t: Table, nu: float = 0.3) -> tuple[Section, Shape | None]:
     """A beam ``section`` table: a standard ``shape`` or explicit ``area, iy, iz, j``.
 
     Parameters
@@ -342,6 +348,8 @@ def parse_section(t: Table, nu: float = 0.3) -> Section:
     Returns
     -------
     cabdyn.fem.sections.Section
+    cabdyn.fem.sections.Shape or None
+        The shape and its sizes; ``None`` for explicit properties.
     """
     from cabdyn.fem import sections
 
@@ -358,13 +366,13 @@ def parse_section(t: Table, nu: float = 0.3) -> Section:
         except ArithmeticError:  # the closed forms overflow or underflow for absurd sizes
             section = None
         _check_section(t, section, sizes)
-        return section
+        return section, sections.Shape(shape, tuple(sizes.items()))
     values = {k: t.number(k, positive=True) for k in ("area", "iy", "iz", "j")}
     for k in ("shear_area_y", "shear_area_z"):
         if k in t:
             values[k] = t.number(k, positive=True)
     t.done()
-    return sections.Section(**values)
+    return sections.Section(**values), None
 
 
 def _check_section(t: Table, section: Section | None, sizes: dict[str, float]) -> None:

@@ -16,7 +16,7 @@ from cabdyn.core.mounts import AxisLabels, Mount, Point
 from cabdyn.fem.mesh import Mesh
 
 if TYPE_CHECKING:
-    from cabdyn.fem.sections import Section
+    from cabdyn.fem.sections import Section, Shape
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,9 @@ class BeamProperty:
         Connectivity.
     line_ids : (n,) int
         Global cell indices.
+    shape : cabdyn.fem.sections.Shape or None
+        The standard shape the section was made from (a model file's ``section.shape``,
+        an Abaqus ``*BEAM SECTION``); ``None`` for a section given by its properties.
     """
 
     set: str
@@ -95,6 +98,7 @@ class BeamProperty:
     orientation: np.ndarray
     lines: np.ndarray
     line_ids: np.ndarray
+    shape: Shape | None = None
 
 
 @dataclass(frozen=True, eq=False)

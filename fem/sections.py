@@ -62,6 +62,28 @@ class Section:
         return replace(self, shear_area_y=math.inf, shear_area_z=math.inf)
 
 
+@dataclass(frozen=True)
+class Shape:
+    """The standard shape a :class:`Section` was made from (for writing a deck that names it).
+
+    Attributes
+    ----------
+    kind : str
+        ``"rectangle"``, ``"box"``, ``"round_tube"``, ``"circle"`` or ``"i"`` (the model
+        file's ``section.shape``).
+    sizes : tuple of (str, float)
+        Its size keys and values [m], as in the model file (``width`` along local y,
+        ``height`` along local z).
+    """
+
+    kind: str
+    sizes: tuple[tuple[str, float], ...]
+
+    def size(self, key: str) -> float:
+        """The size ``key`` [m]."""
+        return dict(self.sizes)[key]
+
+
 def stack_sections(sections: list[Section], index: np.ndarray) -> Section:
     """Per-element section arrays: element ``e`` gets ``sections[index[e]]``."""
     index = np.asarray(index, dtype=np.int64)

@@ -204,24 +204,33 @@ def _material(m: _Model, b: Block) -> Material:
     return Material(name, E, nu, rho, E / (2 * (1 + nu)))
 
 
-def _beam_section(m: _Model, b: Block, nu: float) -> tuple[sections.Section, np.ndarray]:
+def _beam_section(m: _Model, b: Block, nu: float
+                  ) -> tuple[sections.Section, np.ndarray, sections.Shape]:
     kind = b.option("SECTION").upper()
     L = m.u.length
     if not b.data:
         raise b.error("expected the section dimensions")
     d = [v * L for v in _num(b, 0, b.data[0], "dimensions")]
     n1 = np.array(_num(b, 1, b.data[1], "n1")) if len(b.data) > 1 else np.array([0, 0, -1.0])
+
+    def shaped(name: str, **sizes: float) -> sections.Shape:
+        return sections.Shape(name, tuple(sizes.items()))
+
     try:
         if kind == "RECT":
-            return sections.rectangle(d[0], d[1], nu=nu), n1
+            return (sections.rectangle(d[0], d[1], nu=nu), n1,
+                    shaped("rectangle", width=d[0], height=d[1]))
         if kind == "CIRC":
-            return sections.circle(2 * d[0], nu=nu), n1
+            return sections.circle(2 * d[0], nu=nu), n1, shaped("circle", diameter=2 * d[0])
         if kind == "PIPE":
-            return sections.round_tube(2 * d[0], d[1], nu=nu), n1
+            return (sections.round_tube(2 * d[0], d[1], nu=nu), n1,
+                    shaped("round_tube", diameter=2 * d[0], wall=d[1]))
         if kind == "BOX" and len(set(d[2:6])) == 1:
-            return sections.box(d[0], d[1], d[2]), n1
+            return (sections.box(d[0], d[1], d[2]), n1,
+                    shaped("box", width=d[0], height=d[1], wall=d[2]))
         if kind == "I" and d[2] == d[3] and d[4] == d[5] and abs(d[0] - d[1] / 2) <= 1e-12 * d[1]:
-            return sections.i_beam(d[1], d[2], d[6], d[4]), n1
+            return (sections.i_beam(d[1], d[2], d[6], d[4]), n1,
+                    shaped("i", height=d[1], width=d[2], web=d[6], flange=d[4]))
     except (ModelError, IndexError) as exc:
         raise b.error(f"SECTION={kind}: {exc}") from None
     raise b.error(f"SECTION={kind} with {d}: expected RECT, CIRC, PIPE, BOX (equal walls) or a "
@@ -297,16 +306,17 @@ def _section(m: _Model, k: str, b: Block, parts: Parts, index: _Index, claimed: 
         claimed.update(ids)
     elif k in ("BEAM SECTION", "BEAM GENERAL SECTION"):
         ids = _elset(m, b, b.option("ELSET"), ("B31",))
+        shape = None
         if k == "BEAM SECTION":
             mat = _material(m, b)
-            section, n1 = _beam_section(m, b, mat.poisson_ratio)
+            section, n1, shape = _beam_section(m, b, mat.poisson_ratio)
         else:
             section, n1, mat = _general_section(m, b, shear)
         lines = index(b, np.array([m.elements[e][1] for e in ids], dtype=np.int64))
         parts.materials[mat.name] = mat
         parts.beams.append(BeamProperty(b.option("ELSET"), mat, section,
                                         np.tile(n1 / np.linalg.norm(n1), (len(ids), 1)),
-                                        lines, np.array(ids)))
+                                        lines, np.array(ids), shape))
         claimed.update(ids)
     elif k in ("MASS", "ROTARY INERTIA"):
         _mass(m, k, b, parts, index, claimed)

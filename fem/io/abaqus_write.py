@@ -59,8 +59,9 @@ def _rows(values: list, per_line: int = 8) -> str:
 
 
 class _Writer:
-    def __init__(self, model: FEModel) -> None:
+    def __init__(self, model: FEModel, calculix: bool = False) -> None:
         self.model = model
+        self.calculix = calculix
         self.gid = _grid_ids(model)
         self.next_node = int(self.gid.max()) + 1
         self.next_elem = 1
@@ -79,6 +80,13 @@ class _Writer:
         self.next_node += 1
         self.extra_nodes.append((new, np.asarray(position, float)))
         self.ties.append((int(self.gid[node]), [new]))
+        return new
+
+    def new_node(self, position: np.ndarray) -> int:
+        """A new node at ``position``."""
+        new = self.next_node
+        self.next_node += 1
+        self.extra_nodes.append((new, np.asarray(position, float)))
         return new
 
     def elements(self, kind: str, elset: str, conn: list[list[int]]) -> None:
@@ -148,24 +156,74 @@ def _structure(w: _Writer, mats: dict[int, str]) -> list[str]:
         sec = b.section
         if any(np.ndim(getattr(sec, k)) for k in ("area", "iy", "iz", "j")):
             raise ModelError(f"beam set {b.set!r}: per-element sections cannot be written")
+        kind = _ccx_kind(b) if w.calculix else None
         orient = np.broadcast_to(b.orientation, (len(b.lines), 3))
         groups: dict[tuple, list[int]] = {}
         for e, v in enumerate(orient):
             groups.setdefault(tuple(v.tolist()), []).append(e)
         for k, (v, rows) in enumerate(groups.items()):
             name = label(b.set) if len(groups) == 1 else f"{label(b.set)}_O{k + 1}"
-            w.elements("B31", name, w.gid[b.lines[rows]].tolist())
             m = b.material
+            n1 = ", ".join(_real(x) for x in v) + "\n"
+            if kind is not None:
+                _ccx_beams(w, b, kind, name, rows, mats[id(m)], n1)
+                continue
+            w.elements("B31", name, w.gid[b.lines[rows]].tolist())
             w.out.append(f"*BEAM GENERAL SECTION, ELSET={name}, SECTION=GENERAL, "
                          f"DENSITY={_real(m.density)}\n"
                          f"{_real(sec.area)}, {_real(sec.iy)}, 0., {_real(sec.iz)}, "
-                         f"{_real(sec.j)}\n" + ", ".join(_real(x) for x in v) + "\n"
-                         f"{_real(m.youngs_modulus)}, {_real(m.shear_modulus)}\n")
+                         f"{_real(sec.j)}\n" + n1
+                         + f"{_real(m.youngs_modulus)}, {_real(m.shear_modulus)}\n")
             say, saz = float(sec.shear_area_y), float(sec.shear_area_z)
             if np.isfinite(say) and np.isfinite(saz):
                 w.out.append(f"*TRANSVERSE SHEAR STIFFNESS\n{_real(m.shear_modulus * saz)}, "
                              f"{_real(m.shear_modulus * say)}\n")
     return notes
+
+
+#: CalculiX 2.20's ``*BEAM SECTION`` kind of each cabdyn shape, its element type (BOX and
+#: PIPE only on the quadratic B32R) and its data line from the shape's sizes.
+_CCX_SECTIONS = {
+    "rectangle": ("RECT", "B31", lambda s: (s.size("width"), s.size("height"))),
+    "circle": ("CIRC", "B31", lambda s: (s.size("diameter") / 2,)),
+    "round_tube": ("PIPE", "B32R", lambda s: (s.size("diameter") / 2, s.size("wall"))),
+    "box": ("BOX", "B32R", lambda s: (s.size("width"), s.size("height"),
+                                      *[s.size("wall")] * 4)),
+}
+
+
+def _ccx_kind(b) -> str:
+    """The CalculiX section kind of beam set ``b``, or a :class:`ModelError` saying why
+    there is none."""
+    if b.shape is None:
+        raise ModelError(
+            f"beam set {b.set!r}: its section is given by its properties (area, iy, iz, j), "
+            "which CalculiX 2.20 cannot take for a beam in a *FREQUENCY step (its *BEAM "
+            "SECTION, SECTION=GENERAL is only for the static U1 element); CalculiX needs the "
+            "section's shape: give the beam set a section = { shape = \"box\" | "
+            "\"round_tube\" | \"rectangle\" | \"circle\", ... } in the model file, or "
+            "export --format inp (Abaqus)")
+    if b.shape.kind not in _CCX_SECTIONS:
+        raise ModelError(
+            f"beam set {b.set!r}: section shape {b.shape.kind!r} has no CalculiX 2.20 *BEAM "
+            "SECTION (it knows RECT, CIRC, PIPE and BOX: shapes rectangle, circle, "
+            "round_tube, box); export --format inp (Abaqus) for this model")
+    return b.shape.kind
+
+
+def _ccx_beams(w: _Writer, b, kind: str, name: str, rows: list[int], material: str,
+               n1: str) -> None:
+    """The beams ``rows`` of set ``b`` as a CalculiX ``*BEAM SECTION`` of their shape; a
+    B32R gets a new node at the middle of each element (node order: end, middle, end)."""
+    section, element, dims = _CCX_SECTIONS[kind]
+    ends = b.lines[rows]
+    conn = w.gid[ends].tolist()
+    if element == "B32R":
+        mid = 0.5 * (w.model.coords[ends[:, 0]] + w.model.coords[ends[:, 1]])
+        conn = [[a, w.new_node(p), c] for (a, c), p in zip(conn, mid)]
+    w.elements(element, name, conn)
+    w.out.append(f"*BEAM SECTION, ELSET={name}, MATERIAL={material}, SECTION={section}\n"
+                 + ", ".join(_real(x) for x in dims(b.shape)) + "\n" + n1)
 
 
 def _masses(w: _Writer) -> list[str]:
@@ -183,6 +241,10 @@ def _masses(w: _Writer) -> list[str]:
             if r[1] != rows[0][1]:
                 raise ModelError(f"point mass {pm.name!r}: unequal shares")
         J = rows[0][2]
+        if np.any(J != 0) and w.calculix:
+            raise ModelError(f"point mass {pm.name!r}: its rotary inertia cannot be written "
+                             "for CalculiX 2.20, which reads no ROTARYI element; export "
+                             "--format inp (Abaqus) for this model")
         if np.any(J != 0):
             rotary.append(pm.name)
             w.elements("ROTARYI", f"{name}_J", [[r[0]] for r in rows])
@@ -204,6 +266,10 @@ def _springs(w: _Writer) -> list[str]:
                np.asarray(s.axes), w.model.coords[s.nodes[0]]) for s in w.model.springs]
     abaqus_only = 0
     for k, (name, nodes, k6, c6, axes, where) in enumerate(items):
+        if w.calculix and np.any(np.asarray(k6[3:]) != 0):
+            raise ModelError(f"{name!r}: its rotational stiffness cannot be written for "
+                             "CalculiX 2.20, whose SPRING1/SPRING2 elements act on "
+                             "translations only; export --format inp (Abaqus) for this model")
         orient = None if np.array_equal(axes, np.eye(3)) else w.orientation(axes)
         opt = f", ORIENTATION={orient}" if orient else ""
         kind = "1" if len(nodes) == 1 else "2"
@@ -219,10 +285,16 @@ def _springs(w: _Writer) -> list[str]:
             if kind == "1" and c < 3:
                 w.elements("DASHPOTA", elset, [[nodes[0], w.ground_along(where, axes[c])]])
                 w.out.append(f"*DASHPOT, ELSET={elset}\n\n{_real(c6[c])}\n")
+            elif w.calculix:
+                abaqus_only += 1
             else:
                 abaqus_only += 1
                 w.elements(f"DASHPOT{kind}", elset, [nodes])
                 w.out.append(f"*DASHPOT, ELSET={elset}{opt}\n{dof}\n{_real(c6[c])}\n")
+    if abaqus_only and w.calculix:
+        return [f"{abaqus_only} damper component(s) (between two nodes or rotational) are "
+                "left out: CalculiX reads only DASHPOTA, and its *FREQUENCY step computes "
+                "undamped modes"]
     if abaqus_only:
         return [f"{abaqus_only} damper component(s) (between two nodes or rotational) are "
                 "written as DASHPOT1/DASHPOT2 (Abaqus); CalculiX reads only DASHPOTA"]
@@ -251,15 +323,29 @@ def _constraints(w: _Writer) -> None:
                 w.out.append(f"*BOUNDARY\n{node}, {d + 1}, {d + 1}\n")
 
 
-def write_abaqus(model: FEModel, path: str | Path) -> list[str]:
+#: The dialects of :func:`write_abaqus`.
+DIALECTS = ("abaqus", "calculix")
+
+
+def write_abaqus(model: FEModel, path: str | Path, dialect: str = "abaqus") -> list[str]:
     """Write ``model`` as an Abaqus/CalculiX deck with a ``*FREQUENCY`` step.
+
+    Parameters
+    ----------
+    model : FEModel
+    path : str or Path
+    dialect : {"abaqus", "calculix"}
+        ``"calculix"``: the cards CalculiX 2.20 reads (beams as ``*BEAM SECTION`` of their
+        shape; a model CalculiX cannot take is a :class:`ModelError` naming what and why).
 
     Returns
     -------
     list of str
         Notes on what the solver will treat differently.
     """
-    w = _Writer(model)
+    if dialect not in DIALECTS:
+        raise ValueError(f"dialect {dialect!r}: expected one of {DIALECTS}")
+    w = _Writer(model, calculix=dialect == "calculix")
     mats = _materials(w)
     notes = _structure(w, mats)
     notes += _masses(w)
@@ -272,7 +358,11 @@ def write_abaqus(model: FEModel, path: str | Path) -> list[str]:
     head = [f"*HEADING\ncabdyn export of {source}; SI units (m, kg, s, N, Pa)\n", "*NODE\n"]
     step = f"*STEP\n*FREQUENCY\n{model.modes.count}\n*END STEP\n"
     write_whole(path, "".join(head + nodes + w.out) + step)
-    if model.beams:
+    if model.beams and w.calculix:
+        notes.append("beams are written as *BEAM SECTION of their shape (BOX and PIPE on "
+                     "B32R elements with a node added at each element's middle, RECT and CIRC "
+                     "on B31); CalculiX expands them into 3-D bricks")
+    elif model.beams:
         notes.append("beams are written as *BEAM GENERAL SECTION (Abaqus); CalculiX reads "
                      "only *BEAM SECTION shapes")
     return notes
