@@ -18,8 +18,9 @@ With ``--profile`` each size is run a second time in-process (``workers=0``: ren
 in the same process) with timers on the assembly, the factorisations, the Lanczos
 iterations, the Sturm count and the rendering (``phase_profile``).  With ``--export``
 the largest cab is also written with ``cabdyn fem export --format inp`` and ``bdf``
-(timed the same way) and, with ``--ccx``, solved by CalculiX's ``ccx`` (a peer, not a
-dependency of cabdyn).
+(timed the same way) and, with ``--ccx``, with ``--format ccx`` (the dialect CalculiX 2.20
+runs) and solved by CalculiX's ``ccx`` (a peer, not a dependency of cabdyn; the peer
+comparison on every size is ``calculix_cab.py``).
 
     python benchmarks/bigcab.py --sizes 0.1 0.043 0.021 0.012 0.0085 --export --ccx \\
         --json benchmarks/results/bigcab.json --png benchmarks/results/bigcab.png
@@ -237,14 +238,16 @@ def profile(model: Path, out: Path, limit: float) -> dict:
     return r
 
 
-def ccx_run(deck: Path, limit: float) -> dict:
-    """CalculiX on the exported deck, in the deck's folder."""
+def ccx_run(deck: Path, limit: float, timeout_s: int = 1200) -> dict:
+    """CalculiX on the exported deck, in the deck's folder, stopped after ``timeout_s``."""
     ccx = shutil.which("ccx")
     if ccx is None:
         return {"skipped": "ccx not found (apt-get install calculix-ccx)"}
     env = dict(os.environ, OMP_NUM_THREADS=str(os.cpu_count()),
                CCX_NPROC_EQUATION_SOLVER=str(os.cpu_count()))
-    r = timed_process([ccx, "-i", deck.stem], limit, env=env, cwd=deck.parent)
+    r = timed_process(["timeout", str(timeout_s), ccx, "-i", deck.stem], limit, env=env,
+                      cwd=deck.parent)
+    r["timed_out"] = r["returncode"] == 124
     dat = deck.with_suffix(".dat")
     if dat.exists():
         r["frequencies_hz"] = _ccx_frequencies(dat.read_text())
@@ -335,7 +338,8 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true", help="also time phases in-process")
     parser.add_argument("--export", action="store_true",
                         help="time cabdyn fem export (inp, bdf) on the largest size")
-    parser.add_argument("--ccx", action="store_true", help="run CalculiX on the exported .inp")
+    parser.add_argument("--ccx", action="store_true",
+                        help="also export --format ccx and run CalculiX on that deck")
     parser.add_argument("--label", default="")
     parser.add_argument("--keep", metavar="TAG",
                         help="keep each run's results.json as WORK/results-TAG-hSIZE.json")
@@ -382,8 +386,9 @@ def main() -> None:
     if args.export:
         size = min(args.sizes)
         model, nodes = generate(size, args.work)
-        for fmt in ("inp", "bdf"):
-            deck = args.work / f"export-h{size:g}" / f"cab.{fmt}"
+        for fmt in ("inp", "bdf", *(("ccx",) if args.ccx else ())):
+            name = "cab-ccx.inp" if fmt == "ccx" else f"cab.{fmt}"
+            deck = args.work / f"export-h{size:g}" / name
             deck.parent.mkdir(exist_ok=True)
             r = timed_process([*cabdyn, "fem", "export", str(model), "--format", fmt,
                                "--out", str(deck)], limit)
@@ -393,7 +398,7 @@ def main() -> None:
             r.pop("stdout")
             print(json.dumps(r), flush=True)
             record.setdefault("export", []).append(r)
-            if fmt == "inp" and args.ccx and r["returncode"] == 0:
+            if fmt == "ccx" and r["returncode"] == 0:
                 c = ccx_run(deck, limit)
                 c.update(element_size_m=size, dof=6 * nodes)
                 print(json.dumps(c), flush=True)

@@ -52,7 +52,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--format", required=True, choices=("bdf", "inp", "ccx"),
                    help="deck format: bdf (Nastran), inp (Abaqus: beams as *BEAM GENERAL "
                         "SECTION), ccx (an .inp that CalculiX 2.20 runs: beams as *BEAM "
-                        "SECTION of their shape, BOX/PIPE on B32R; a model CalculiX cannot "
+                        "SECTION of their shape on B32R; a model CalculiX cannot "
                         "take, such as a beam given by area, iy, iz, j alone, is an error)")
     p.add_argument("--out", required=True, metavar="PATH", help="the deck to write")
     add_units(p)

@@ -181,14 +181,16 @@ def _structure(w: _Writer, mats: dict[int, str]) -> list[str]:
     return notes
 
 
-#: CalculiX 2.20's ``*BEAM SECTION`` kind of each cabdyn shape, its element type (BOX and
-#: PIPE only on the quadratic B32R) and its data line from the shape's sizes.
+#: CalculiX 2.20's ``*BEAM SECTION`` kind of each cabdyn shape and its data line from the
+#: shape's sizes (``a`` along the first section axis n1, cabdyn's local y; CIRC takes the
+#: diameters along n1 and n2, unlike Abaqus's radius; PIPE the outer radius and the wall).
+#: All on the quadratic B32R: CalculiX takes BOX and PIPE only on B32R and CIRC only on a
+#: quadratic beam; RECT is written the same way for one element type.
 _CCX_SECTIONS = {
-    "rectangle": ("RECT", "B31", lambda s: (s.size("width"), s.size("height"))),
-    "circle": ("CIRC", "B31", lambda s: (s.size("diameter") / 2,)),
-    "round_tube": ("PIPE", "B32R", lambda s: (s.size("diameter") / 2, s.size("wall"))),
-    "box": ("BOX", "B32R", lambda s: (s.size("width"), s.size("height"),
-                                      *[s.size("wall")] * 4)),
+    "rectangle": ("RECT", lambda s: (s.size("width"), s.size("height"))),
+    "circle": ("CIRC", lambda s: (s.size("diameter"),) * 2),  # CalculiX: the two diameters
+    "round_tube": ("PIPE", lambda s: (s.size("diameter") / 2, s.size("wall"))),
+    "box": ("BOX", lambda s: (s.size("width"), s.size("height"), *[s.size("wall")] * 4)),
 }
 
 
@@ -213,15 +215,13 @@ def _ccx_kind(b) -> str:
 
 def _ccx_beams(w: _Writer, b, kind: str, name: str, rows: list[int], material: str,
                n1: str) -> None:
-    """The beams ``rows`` of set ``b`` as a CalculiX ``*BEAM SECTION`` of their shape; a
-    B32R gets a new node at the middle of each element (node order: end, middle, end)."""
-    section, element, dims = _CCX_SECTIONS[kind]
+    """The beams ``rows`` of set ``b`` as B32R elements with a CalculiX ``*BEAM SECTION`` of
+    their shape, each with a new node at its middle (node order: end, middle, end)."""
+    section, dims = _CCX_SECTIONS[kind]
     ends = b.lines[rows]
-    conn = w.gid[ends].tolist()
-    if element == "B32R":
-        mid = 0.5 * (w.model.coords[ends[:, 0]] + w.model.coords[ends[:, 1]])
-        conn = [[a, w.new_node(p), c] for (a, c), p in zip(conn, mid)]
-    w.elements(element, name, conn)
+    mid = 0.5 * (w.model.coords[ends[:, 0]] + w.model.coords[ends[:, 1]])
+    conn = [[a, w.new_node(p), c] for (a, c), p in zip(w.gid[ends].tolist(), mid)]
+    w.elements("B32R", name, conn)
     w.out.append(f"*BEAM SECTION, ELSET={name}, MATERIAL={material}, SECTION={section}\n"
                  + ", ".join(_real(x) for x in dims(b.shape)) + "\n" + n1)
 
@@ -359,9 +359,9 @@ def write_abaqus(model: FEModel, path: str | Path, dialect: str = "abaqus") -> l
     step = f"*STEP\n*FREQUENCY\n{model.modes.count}\n*END STEP\n"
     write_whole(path, "".join(head + nodes + w.out) + step)
     if model.beams and w.calculix:
-        notes.append("beams are written as *BEAM SECTION of their shape (BOX and PIPE on "
-                     "B32R elements with a node added at each element's middle, RECT and CIRC "
-                     "on B31); CalculiX expands them into 3-D bricks")
+        notes.append("beams are written as B32R elements (a node added at each element's "
+                     "middle) with a *BEAM SECTION of their shape; CalculiX expands them "
+                     "into 3-D bricks")
     elif model.beams:
         notes.append("beams are written as *BEAM GENERAL SECTION (Abaqus); CalculiX reads "
                      "only *BEAM SECTION shapes")
