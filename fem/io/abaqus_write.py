@@ -25,7 +25,13 @@ double; never a numpy scalar's ``repr``). The file is written to a temporary fil
 beside it and renamed: complete or absent.
 
 CalculiX (2.20) reads no ``ROTARYI`` and no ``*BEAM GENERAL SECTION``: the notes
-returned say so when the model has rotary inertia or beams.
+returned say so when the model has rotary inertia or beams.  The ``calculix`` dialect
+(``cabdyn fem export --format ccx``) writes what CalculiX 2.20 runs: each beam element a
+``B32R`` (a new node at its middle) with a ``*BEAM SECTION`` of the set's shape (BOX,
+PIPE, RECT, CIRC); a beam without a shape (CalculiX's general section is only for its
+static U1 element), an I shape, rotary inertia or a rotational spring is a
+:class:`ModelError` naming it; damper components other than grounded translational ones
+are left out (noted: the ``*FREQUENCY`` step is undamped).
 """
 
 from __future__ import annotations
