@@ -52,20 +52,23 @@ def ccx_size(log: str) -> dict:
     return found
 
 
-def run_one(model: Path, work: Path, limit: float, timeout_s: int, n_freq: int) -> dict:
-    """cabdyn fem modes, the ccx export and ccx on one model file."""
+def run_one(model: Path, work: Path, limit: float, timeout_s: int, n_freq: int,
+            cabdyn_modes: bool = True) -> dict:
+    """cabdyn fem modes (unless ``cabdyn_modes`` is false), the ccx export and ccx on one
+    model file."""
     cabdyn = [sys.executable, "-m", "cabdyn"]
     rec: dict = {"model": str(model)}
-    r = timed_process([*cabdyn, "fem", "modes", str(model), "--json"], limit)
-    if r["returncode"] == 0:
-        data = json.loads(r["stdout"])
-        rec["dof"] = data["ndof_total"]
-        rec["mode_count"] = len(data["frequencies_hz"])
-        r["frequencies_hz"] = data["frequencies_hz"][:n_freq]
-    for k in ("stamps", "stdout"):
-        r.pop(k)
-    rec["cabdyn_modes"] = r
-    print(json.dumps(r), flush=True)
+    if cabdyn_modes:
+        r = timed_process([*cabdyn, "fem", "modes", str(model), "--json"], limit)
+        if r["returncode"] == 0:
+            data = json.loads(r["stdout"])
+            rec["dof"] = data["ndof_total"]
+            rec["mode_count"] = len(data["frequencies_hz"])
+            r["frequencies_hz"] = data["frequencies_hz"][:n_freq]
+        for k in ("stamps", "stdout"):
+            r.pop(k)
+        rec["cabdyn_modes"] = r
+        print(json.dumps(r), flush=True)
     folder = work / model.parent.name
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
@@ -115,6 +118,8 @@ def main() -> None:
     parser.add_argument("--timeout", type=int, default=1200, help="ccx time limit [s]")
     parser.add_argument("--frequencies", type=int, default=30,
                         help="frequencies recorded per run")
+    parser.add_argument("--ccx-only", action="store_true",
+                        help="only the export and ccx (cabdyn fem modes already recorded)")
     parser.add_argument("--label", default="")
     parser.add_argument("--json", type=Path, help="append the record to this JSON list")
     args = parser.parse_args()
@@ -122,7 +127,7 @@ def main() -> None:
               "machine": machine(), "versions": versions(), "runs": []}
     for model in args.models:
         record["runs"].append(run_one(model, args.work, args.limit_gb * 1e9, args.timeout,
-                                      args.frequencies))
+                                      args.frequencies, not args.ccx_only))
     record = json.loads(json.dumps(record).replace(sys.executable, "python"))
     if args.json:
         old = json.loads(args.json.read_text()) if args.json.exists() else []
