@@ -27,11 +27,18 @@ from cabdyn.fe_to_lumped import (
     structure_stiffness,
     structure_strain_share,
 )
-from cabdyn.fem.analysis import FEModes, modal_analysis
+from cabdyn.fem.analysis import (
+    FEModes,
+    MountFlexibility,
+    modal_analysis,
+    mount_flexibility,
+    mount_unit_loads,
+)
 from cabdyn.fem.loader import load_fe_model
 from cabdyn.fem.massprops import MassProperties, mass_properties
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.rigid import rigid_body_vectors
+from cabdyn.fem.sturm import StiffenedCount, stiffened_count
 from cabdyn.fem.system import FESystem, build_system, stiffened_system
 from cabdyn.lumped.model import LumpedModel
 from cabdyn.lumped.modes import Modes, dominant_labels, energy_distribution, undamped_modes
@@ -56,7 +63,8 @@ __all__ = [
     "BAND", "DEFAULT_FE_MODES", "LIMIT_MODES", "LIMIT_ROUNDING", "LIMIT_SCALE", "MAX_FE_MODES",
     "MAX_HEATMAP_COLUMNS", "MAX_RESPONSE_MODES", "RESPONSE_FACTOR", "STRUCTURAL_RENDERED",
     "CrossCheck", "ResponseCount", "RunResult", "analyse",
-    "builtin_fe_model_path", "fe_mode_labels", "fe_modes", "heatmap_columns", "load_model",
+    "builtin_fe_model_path", "fe_mode_labels", "fe_modes", "heatmap_columns", "limit_count",
+    "load_model",
     "response_mode_count", "response_modes", "run",
     "stiff_limit", "stiff_limit_scale", "write_files", "write_outputs",
 ]
@@ -131,6 +139,10 @@ class CrossCheck:
     response_modes : int or None
         The modes the point response superposes (:func:`response_mode_count`), when
         counted by :func:`analyse`.
+    mount_flexibility : MountFlexibility or None
+        The static flexibility at the mounts from the eigen-solve's factor
+        (``analyse(..., flexibility=True)``): with the modes it gives the stiff-cab
+        limit's Sturm count without a factorisation (:func:`stiff_limit`).
     """
 
     model: FEModel
@@ -146,6 +158,7 @@ class CrossCheck:
     requested_scale: float | None = None
     solved_modes: FEModes | None = None
     response_modes: int | None = None
+    mount_flexibility: MountFlexibility | None = None
 
     def mode_set(self, indices: np.ndarray | None = None) -> ModeSet:
         """FE modes (all, or ``indices``) on the mesh, for drawing and export."""
@@ -237,6 +250,8 @@ def analyse(
     system: FESystem | None = None,
     response: bool = False,
     lumped_ready: Callable[[ModeSet], object] | None = None,
+    flexibility: bool = False,
+    count_below: Callable[[float], int | None] | None = None,
 ) -> CrossCheck:
     """Mass properties, lumped modes, FE modes and their correlation.
 
@@ -264,6 +279,12 @@ def analyse(
     lumped_ready : callable, optional
         Called with :func:`lumped_mode_set` as soon as the lumped modes are known,
         before the FE eigen-solve (a run hands their pictures to its render worker).
+    flexibility : bool
+        Also solve the static flexibility at the mounts with the eigen-solve's factor
+        (``mount_flexibility``, for :func:`stiff_limit`).
+    count_below : callable, optional
+        Eigenvalues of the reduced pencil below a point without a factorisation, for the
+        eigen-solve's Sturm check (:func:`cabdyn.fem.modal.solve_modes`).
 
     Returns
     -------
@@ -291,13 +312,21 @@ def analyse(
         counted = response_modes(model, system)
         at_least, known = counted.modes, (counted.tau, counted.below)
         loads = static_loads(model, system, fe_excitation(model))
-    solved, solved_for = None, 0
+    mounts = mount_unit_loads(system) if flexibility and system.grounded else None
+    rhs = loads if mounts is None else (loads, mounts[1]) if loads is not None \
+        else (mounts[1],)
+    solved, solved_for, flex = None, 0, None
     while True:
         need = max(wanted, at_least or 0)
         if need > solved_for:  # one solve for the cross-check and the response
             progress(2, _STEPS, f"FE modes ({need})")
-            solved = fe_modes(model, system, need, known_below=known, static_rhs=loads)
+            solved = fe_modes(model, system, need, known_below=known, static_rhs=rhs,
+                              count_below=count_below)
             solved_for = need
+            if mounts is not None:  # the mounts' block apart: the response's as alone
+                flex = mount_flexibility(mounts[0], mounts[2], solved.static[-1])
+                solved = replace(solved, static=solved.static[0] if loads is not None
+                                 else None)
         fe = solved.lowest(wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
                              fe.shapes, system.M, R, threshold)
@@ -310,7 +339,7 @@ def analyse(
                                    fe.eigenvalues)
     return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels, share,
                       stiffness_scale, solved_modes=None if solved is fe else solved,
-                      response_modes=at_least)
+                      response_modes=at_least, mount_flexibility=flex)
 
 
 def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool:
@@ -324,7 +353,8 @@ def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool
 
 def fe_modes(model: FEModel, system: FESystem, count: int, *,
              known_below: tuple[float, int] | None = None,
-             static_rhs: np.ndarray | None = None) -> FEModes:
+             static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+             count_below: Callable[[float], int | None] | None = None) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
     The solver's zero-mode criterion is relative to each mode's rounding level
@@ -338,9 +368,10 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
         The assembled matrices of ``model``.
     count : int
         Number of modes (lowest first).
-    known_below, static_rhs
+    known_below, static_rhs, count_below
         For the eigen-solve (:func:`cabdyn.fem.analysis.modal_analysis`): a Sturm count
-        of the same pencil made already, loads to solve statically with its factor.
+        of the same pencil made already, loads to solve statically with its factor, a
+        count without a factorisation.
 
     Returns
     -------
@@ -352,7 +383,7 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
         A mechanism: a floating mesh part or a mode below the zero tolerance.
     """
     fe = modal_analysis(model, count, system=system, strict=False, known_below=known_below,
-                        static_rhs=static_rhs)
+                        static_rhs=static_rhs, count_below=count_below)
     if fe.mechanism is not None and (
         fe.mechanism.extra_modes == 0
         or fe.zero_modes > fe.expected_zero_modes
@@ -429,13 +460,35 @@ def stiff_limit_scale(result: CrossCheck, scale: float = LIMIT_SCALE,
     return float(10.0 ** max(np.floor(np.log10(max(bound, 1.0))), 0.0))
 
 
+def limit_count(result: CrossCheck, scale: float) -> StiffenedCount | None:
+    """The Sturm count of the stiff-cab limit (moduli times ``scale``) from ``result``'s
+    eigen-solve, without a factorisation (:class:`cabdyn.fem.sturm.StiffenedCount`).
+
+    It needs ``result``'s static flexibility at the mounts (``analyse(...,
+    flexibility=True)``) and its modes complete below its Sturm checkpoint, on a cab on
+    its mounts as modelled (no zero modes); ``None`` otherwise.  At a point where it
+    cannot decide it answers ``None`` and the limit's solve factorises as before.
+    """
+    flex = result.mount_flexibility
+    solved = result.solved_modes or result.fe_modes
+    check = solved.sturm
+    if (flex is None or result.stiffness_scale != 1.0 or not scale > 1.0 or check is None
+            or not check.passed or solved.expected_zero_modes or solved.zero_modes
+            or int(np.sum(solved.eigenvalues < check.checkpoint)) != check.below_checkpoint):
+        return None
+    return stiffened_count(scale, check.checkpoint, solved.eigenvalues,
+                           solved.shapes[flex.dofs], flex.flexibility, flex.stiffness)
+
+
 def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     """The same cross-check with the cab ``scale`` times stiffer (the rigid-cab limit).
 
     Only the lowest modes are needed: the mount modes come first once the cab's
     own modes have moved up by ``sqrt(scale)``.  The matrices are those of
     ``result`` with the structure's stiffness scaled
-    (:func:`cabdyn.fem.system.stiffened_system`), not assembled again.
+    (:func:`cabdyn.fem.system.stiffened_system`), not assembled again.  Its Sturm check
+    counts from ``result``'s modes and mount flexibility (:func:`limit_count`) when
+    ``result`` has them, else by a factorisation of its own.
 
     Parameters
     ----------
@@ -454,7 +507,8 @@ def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     else:
         system = None
     return analyse(result.model, stiffness_scale=scale, count=LIMIT_MODES,
-                   threshold=result.comparison.threshold, system=system)
+                   threshold=result.comparison.threshold, system=system,
+                   count_below=limit_count(result, scale) if system is not None else None)
 
 
 def has_response(model: FEModel) -> bool:
@@ -635,7 +689,8 @@ def run(
         images = None
         try:
             result = analyse(load_model(path, units), stiffness_scale=stiffness_scale,
-                             progress=progress, response=True, lumped_ready=lumped_ready)
+                             progress=progress, response=True, lumped_ready=lumped_ready,
+                             flexibility=bool(limit_scale) and stiffness_scale == 1.0)
             images = submit_images(result, stage, pool=pool, gif=gif, opaque=opaque,
                                    overview=overview)
             limit = None

@@ -15,6 +15,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -93,10 +94,10 @@ class FEModes:
     zero_thresholds : (k,) float [rad^2/s^2]
         A mode is a zero mode when ``|eigenvalue|`` is at most its threshold
         (:mod:`cabdyn.core.zero_modes`).
-    static : StaticSolution or None
+    static : StaticSolution, tuple of them, or None
         ``K^-1 B`` of the ``static_rhs`` given to :func:`modal_analysis`, on the full DOF
         numbering (as ``shapes``), from the eigen-solve's factor
-        (:mod:`cabdyn.fem.static`).
+        (:mod:`cabdyn.fem.static`); a tuple for a tuple of load blocks.
     """
 
     frequencies_hz: np.ndarray
@@ -114,7 +115,7 @@ class FEModes:
     mechanism: Mechanism | None
     sturm: SturmCheck | None = None
     zero_thresholds: np.ndarray | None = None
-    static: StaticSolution | None = None
+    static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
 
     def lowest(self, k: int) -> FEModes:
         """The lowest ``k`` of these modes (all when there are fewer), sharing the arrays.
@@ -144,7 +145,8 @@ def modal_analysis(
     strict: bool = True,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
-    static_rhs: np.ndarray | None = None,
+    static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+    count_below: Callable[[float], int | None] | None = None,
 ) -> FEModes:
     """Lowest natural modes of ``model`` with participation and zero-mode checks.
 
@@ -163,9 +165,13 @@ def modal_analysis(
         A Sturm count of the reduced pencil (``system.reduced()``,
         :func:`cabdyn.fem.modal.sturm_count`) for the solve to check against
         (:func:`cabdyn.fem.modal.solve_modes`).
-    static_rhs : (n_r, r) float, optional
+    static_rhs : (n_r, r) float, or a tuple of them, optional
         Loads on the reduced unknowns (``T^T B``) whose static solution the solve makes
-        with its own factor (``FEModes.static``).
+        with its own factor (``FEModes.static``; a tuple of solutions for a tuple of
+        blocks, each solved as if alone).
+    count_below : callable, optional
+        Eigenvalues of the reduced pencil below a point without a factorisation, or
+        ``None`` (:func:`cabdyn.fem.modal.solve_modes`).
 
     Raises
     ------
@@ -189,7 +195,8 @@ def modal_analysis(
     settings = model.modes
     res = solve_modes(K_r, M_r, wanted, fixed=fixed, zero_tol_hz=settings.zero_tolerance_hz,
                       limits=SolveLimits(settings.max_iterations, settings.time_limit_s),
-                      progress=progress, known_below=known_below, static_rhs=static_rhs)
+                      progress=progress, known_below=known_below, static_rhs=static_rhs,
+                      count_below=count_below)
     shapes = np.asarray(red.expand(res.shapes))
     if mechanism is None and res.zero_modes > expected:
         mechanism = _zero_mode_mechanism(model, system, shapes[:, : res.zero_modes], expected)
@@ -204,8 +211,13 @@ def modal_analysis(
     return FEModes(res.frequencies_hz[:k], res.eigenvalues[:k], shapes[:, :k],
                    min(res.zero_modes, k), expected, centroid, gamma, eff, pct, totals,
                    red.n_free, system.ndof, mechanism, res.sturm, res.zero_thresholds[:k],
-                   None if res.static is None
-                   else replace(res.static, x=np.asarray(red.expand(res.static.x))))
+                   tuple(_expanded(red, b) for b in res.static)
+                   if isinstance(res.static, tuple) else _expanded(red, res.static))
+
+
+def _expanded(red, static: StaticSolution | None) -> StaticSolution | None:
+    """A static solution on the reduced unknowns on the full DOF numbering."""
+    return None if static is None else replace(static, x=np.asarray(red.expand(static.x)))
 
 
 def node_graph(model: FEModel) -> sp.csr_matrix:
@@ -283,3 +295,62 @@ def _sets_of(model: FEModel, nodes: np.ndarray) -> tuple[str, ...]:
 def _list(nodes: np.ndarray, limit: int = 10) -> str:
     shown = ", ".join(str(int(n)) for n in nodes[:limit])
     return shown + (f" and {len(nodes) - limit} more" if len(nodes) > limit else "")
+
+
+@dataclass(frozen=True, eq=False)
+class MountFlexibility:
+    """The static flexibility of a model at the unknowns its mounts and springs act on.
+
+    With ``E`` the unit vectors of those ``r`` reduced unknowns, ``K_m = E k E^T`` is the
+    stiffness of the mounts and springs on the reduced unknowns and ``E^T K^-1 E`` the
+    flexibility there; a stiffened cab's Sturm count follows from them and the modes
+    (:class:`cabdyn.fem.sturm.StiffenedCount`).
+
+    Attributes
+    ----------
+    dofs : (r,) int
+        The unknowns on the full DOF numbering.
+    stiffness : (r, r) float
+        ``k``.
+    flexibility : (r, r) float
+        ``E^T K^-1 E``.
+    static : StaticSolution
+        The solution it is taken from (backward error, convergence).
+    """
+
+    dofs: np.ndarray
+    stiffness: np.ndarray
+    flexibility: np.ndarray
+    static: StaticSolution
+
+
+def mount_unit_loads(system: FESystem) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The reduced unknowns that the mounts and springs act on, unit loads on them and
+    their stiffness there: ``(dofs, loads (n_r, r), k (r, r))``, ``dofs`` on the full
+    numbering; ``None`` without mounts or when a reduced unknown there is not a plain DOF
+    of the full numbering.  :func:`mount_flexibility` takes the static solution."""
+    if system.K_mounts is None:
+        return None
+    red = system.reduction
+    km = sp.csr_matrix(red.reduce(system.K_mounts))
+    km.eliminate_zeros()
+    on = np.flatnonzero((np.diff(km.indptr) > 0) & ~red.fixed)
+    if on.size == 0:
+        return None
+    dofs = red.kept[on]
+    rows = sp.csr_matrix(red.T)[dofs]  # T maps a kept unknown to its own DOF alone
+    if rows.nnz != on.size or not np.array_equal(rows.indices, on) \
+            or not np.all(rows.data == 1.0):
+        return None
+    loads = np.zeros((red.T.shape[1], on.size))
+    loads[on, np.arange(on.size)] = 1.0
+    return dofs, loads, km[on][:, on].toarray()
+
+
+def mount_flexibility(dofs: np.ndarray, stiffness: np.ndarray,
+                      static: StaticSolution | None) -> MountFlexibility | None:
+    """:class:`MountFlexibility` from the static solution of :func:`mount_unit_loads`'
+    loads on the full numbering (``None`` when it is missing or did not converge)."""
+    if static is None or not static.converged:
+        return None
+    return MountFlexibility(dofs, stiffness, np.asarray(static.x[dofs]), static)

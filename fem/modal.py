@@ -48,6 +48,7 @@ of zero modes beyond the rigid-body ones.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -102,9 +103,10 @@ class ModalResult:
         (:func:`cabdyn.core.zero_modes.zero_threshold`).
     sturm : SturmCheck or None
         The inertia count that confirmed the spectrum (``None`` without modes).
-    static : StaticSolution or None
+    static : StaticSolution, tuple of them, or None
         ``K^-1 B`` of the ``static_rhs`` given to :func:`solve_modes` (full length,
-        zeros on the eliminated DOFs), made with the solve's own factor.
+        zeros on the eliminated DOFs), made with the solve's own factor; a tuple for a
+        tuple of load blocks.
     """
 
     frequencies_hz: np.ndarray
@@ -115,7 +117,7 @@ class ModalResult:
     zero_tol_hz: float = 0.0
     zero_thresholds: np.ndarray | None = None
     sturm: SturmCheck | None = None
-    static: StaticSolution | None = None
+    static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
 
 
 def _fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
@@ -203,12 +205,15 @@ def _sturm(p: Problem, lam: np.ndarray, x: np.ndarray, count: int, complete: boo
     tau = checkpoint(lam, min(count, lam.size), floor, complete)
     if tau is None:
         return None, f"the {lam.size} computed eigenvalues end inside a cluster"
-    below = eigenvalues_below(p, tau)
+    below = None if p.count_below is None else p.count_below(tau)
+    how = "without a factorisation (count_below)"
+    if below is None:
+        below, how = eigenvalues_below(p, tau), "by the inertia of K - tau M"
     if below is None:
         return None, f"K - tau M is numerically singular at the checkpoint {tau:.6g} rad^2/s^2"
     check = SturmCheck(tau, below, int(np.sum(lam < tau)), below_shift, solves)
-    return check, (f"{below} eigenvalues below {tau:.6g} rad^2/s^2 by the inertia of "
-                   f"K - tau M, {check.computed_below_checkpoint} computed")
+    return check, (f"{below} eigenvalues below {tau:.6g} rad^2/s^2 {how}, "
+                   f"{check.computed_below_checkpoint} computed")
 
 
 def _known_serves(lam: np.ndarray, count: int, known: tuple[float, int]) -> bool:
@@ -248,13 +253,17 @@ def _deflated_modes(p: Problem, sigma: float, lam: np.ndarray, x: np.ndarray, mo
 
 
 def _verified(p: Problem, count: int, sigma: float | None,
-              known: tuple[float, int] | None = None, rhs: np.ndarray | None = None,
-              ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck, StaticSolution | None]:
+              known: tuple[float, int] | None = None,
+              rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck,
+                         StaticSolution | tuple[StaticSolution | None, ...] | None]:
     """Solve, check definiteness and the Sturm count; repair a mismatch (module docstring).
 
     The static solution of ``rhs`` (if any) is made once, with the first solve's factor
     and its Lanczos modes (:func:`cabdyn.fem.static.refined_static`; its accuracy rests
-    on its own backward error, not on those modes being the lowest).  The factor is then
+    on its own backward error, not on those modes being the lowest); a tuple of load
+    blocks is solved block by block (each refined on its own, as if given alone), and
+    a tuple of solutions returned.  The factor is then
     released before any counting factorisation (one factor alive at a time) and made
     again only for a repair.
     """
@@ -265,8 +274,10 @@ def _verified(p: Problem, count: int, sigma: float | None,
         solves += s.solves
         sparse = s.factor is not None
         if rhs is not None and static is None:
-            static = (refined_static(p.K, s.factor, s.sigma, s.lam, s.x, rhs) if sparse
-                      else static_direct(p.K, rhs, p.backend))
+            blocks = rhs if isinstance(rhs, tuple) else (rhs,)
+            solved = tuple(refined_static(p.K, s.factor, s.sigma, s.lam, s.x, b) if sparse
+                           else static_direct(p.K, b, p.backend) for b in blocks)
+            static = solved if isinstance(rhs, tuple) else solved[0]
         if sparse:
             s.factor.release()
         lam, x = _sorted(s.lam, s.x)
@@ -307,7 +318,8 @@ def solve_modes(
     limits: SolveLimits | None = None,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
-    static_rhs: np.ndarray | None = None,
+    static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+    count_below: Callable[[float], int | None] | None = None,
 ) -> ModalResult:
     """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``, Sturm-checked.
 
@@ -346,7 +358,14 @@ def solve_modes(
     static_rhs : (ndof, r) float, optional
         Right-hand sides ``B`` whose static solution ``K^-1 B`` (on the DOFs kept) is
         wanted: made with the shift-invert factor and iterative refinement
-        (:func:`cabdyn.fem.static.refined_static`), returned in ``static``.
+        (:func:`cabdyn.fem.static.refined_static`), returned in ``static``.  A tuple of
+        such blocks is solved block by block (the same as each alone) and ``static`` is
+        then a tuple of solutions.
+    count_below : callable, optional
+        ``count_below(tau)``: the eigenvalues below ``tau`` [rad^2/s^2] found without a
+        factorisation (e.g. :class:`cabdyn.fem.sturm.StiffenedCount`), or ``None`` when it
+        cannot tell.  The solve's own Sturm checkpoint asks it first and factorises
+        ``K - tau M`` only when it answers ``None``.
 
     Returns
     -------
@@ -375,8 +394,11 @@ def solve_modes(
                            0.0, np.zeros(0))
     user_lam = 0.0 if zero_tol_hz is None else float((2 * np.pi * zero_tol_hz) ** 2)
     p = Problem(kf, mf, backend or default_backend(), limits or SolveLimits(), progress,
-                start, user_lam, Steps(), pencil)
-    rhs = None if static_rhs is None else np.asarray(static_rhs, dtype=float)[idx]
+                start, user_lam, Steps(), pencil, count_below)
+    if isinstance(static_rhs, tuple):
+        rhs = tuple(np.asarray(b, dtype=float)[idx] for b in static_rhs)
+    else:
+        rhs = None if static_rhs is None else np.asarray(static_rhs, dtype=float)[idx]
     with solver_threads(p.backend):
         lam, x, sigma, sturm, static = _verified(p, count, sigma, known_below, rhs)
     lam, x = lam[:count], x[:, :count]
@@ -396,11 +418,20 @@ def solve_modes(
         shapes[idx] = x
     del x
     if static is not None:
-        full = np.zeros((n, static.x.shape[1]))
-        full[idx] = static.x
-        static = replace(static, x=full)
+        static = (tuple(_full_static(b, idx, n) for b in static) if isinstance(static, tuple)
+                  else _full_static(static, idx, n))
     return ModalResult(freq, lam, shapes, int(np.sum(zero)), float(sigma), tol_hz, thresholds,
                        sturm, static)
+
+
+def _full_static(static: StaticSolution | None, idx: np.ndarray, n: int
+                 ) -> StaticSolution | None:
+    """A static solution on the solver's unknowns ``idx`` on all ``n`` (zeros elsewhere)."""
+    if static is None:
+        return None
+    full = np.zeros((n, static.x.shape[1]))
+    full[idx] = static.x
+    return replace(static, x=full)
 
 
 def count_modes_below(

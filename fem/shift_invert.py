@@ -8,6 +8,7 @@ the inertia of ``K - sigma M`` counting the eigenvalues below the shift.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -42,6 +43,8 @@ class Problem:
     user_lam: float  # (2 pi zero_tol_hz)^2, or 0 [rad^2/s^2]
     steps: Steps  # Lanczos steps of the whole solve (progress)
     pencil: Pencil  # K - s M at any shift on one prebuilt pattern
+    #: eigenvalues below a point counted without a factorisation, or None (then factorised)
+    count_below: Callable[[float], int | None] | None = None
 
     @property
     def n(self) -> int:
