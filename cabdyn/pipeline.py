@@ -486,7 +486,8 @@ def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     Only the lowest modes are needed: the mount modes come first once the cab's
     own modes have moved up by ``sqrt(scale)``.  The matrices are those of
     ``result`` with the structure's stiffness scaled
-    (:func:`cabdyn.fem.system.stiffened_system`), not assembled again.  Its Sturm check
+    (:func:`cabdyn.fem.system.stiffened_system`), not assembled again, and the mass
+    properties, the lumped model and its modes are ``result``'s.  Its Sturm check
     counts from ``result``'s modes and mount flexibility (:func:`limit_count`) when
     ``result`` has them, else by a factorisation of its own.
 
@@ -502,13 +503,22 @@ def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     CrossCheck
     """
     system = result.system
-    if system.K_mounts is not None and scale != 1.0:
-        system = stiffened_system(system, scale)
-    else:
-        system = None
-    return analyse(result.model, stiffness_scale=scale, count=LIMIT_MODES,
-                   threshold=result.comparison.threshold, system=system,
-                   count_below=limit_count(result, scale) if system is not None else None)
+    if system.K_mounts is None or scale == 1.0 or result.stiffness_scale != 1.0:
+        return analyse(result.model, stiffness_scale=scale, count=LIMIT_MODES,
+                       threshold=result.comparison.threshold)
+    # What a stiffness scale leaves unchanged is taken from ``result`` (``analyse`` of the
+    # scaled model would compute it again from the same mass matrix and mounts): the mass
+    # properties, the lumped model and its modes, the rigid-body vectors.
+    model = scale_stiffness(result.model, scale)
+    system = stiffened_system(system, scale)
+    fe = fe_modes(model, system, LIMIT_MODES, count_below=limit_count(result, scale))
+    lmodes = result.lumped_modes
+    R = rigid_body_vectors(system.coords, result.mass.centroid_m)
+    comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz, fe.shapes,
+                         system.M, R, result.comparison.threshold)
+    share = structure_strain_share(system.K_structure, fe.shapes, fe.eigenvalues)
+    return CrossCheck(model, system, result.mass, result.lumped, lmodes, fe, comparison,
+                      fe_mode_labels(comparison, result.lumped), share, scale)
 
 
 def has_response(model: FEModel) -> bool:

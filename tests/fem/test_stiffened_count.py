@@ -99,7 +99,8 @@ def test_static_blocks_are_solved_as_if_alone() -> None:
     # the mount block is K^-1 E (a direct solve to compare: backward errors ~1e-16, K's
     # condition here ~1e6, so 1e-8 leaves room)
     direct = np.linalg.solve(K.toarray(), loads)
-    np.testing.assert_allclose(both.static[1].x, direct, rtol=1e-8, atol=1e-8 * np.abs(direct).max())
+    np.testing.assert_allclose(both.static[1].x, direct, rtol=1e-8,
+                               atol=1e-8 * np.abs(direct).max())
 
 
 def _counting_factorisations(monkeypatch) -> list[float]:

@@ -8,6 +8,8 @@ import pytest
 from cabdyn import pipeline
 from cabdyn.fem.linalg import inertia
 from cabdyn.fem.modal import _reduced
+from cabdyn.fem.system import stiffened_system
+from cabdyn.outputs import dump_json
 
 
 def _counting_factorisations(monkeypatch) -> list[float]:
@@ -58,10 +60,14 @@ def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, monkeyp
     a, b = limit.fe_modes.sturm, before.fe_modes.sturm
     assert (a.checkpoint, a.below_checkpoint, a.computed_below_checkpoint) == (
         b.checkpoint, b.below_checkpoint, b.computed_below_checkpoint)
-    assert limit.comparison.as_dict().keys() == before.comparison.as_dict().keys()
-    for key, value in before.comparison.as_dict().items():
-        if isinstance(value, np.ndarray):
-            np.testing.assert_array_equal(limit.comparison.as_dict()[key], value)
+    assert dump_json(limit.comparison.as_dict()) == dump_json(before.comparison.as_dict())
+    # the path before (analyse of the scaled model on the stiffened matrices, mass
+    # properties and lumped modes computed again) gives the same, bitwise
+    again = pipeline.analyse(cab, stiffness_scale=scale, count=pipeline.LIMIT_MODES,
+                             system=stiffened_system(plain.system, scale))
+    np.testing.assert_array_equal(again.fe_modes.frequencies_hz, limit.fe_modes.frequencies_hz)
+    assert dump_json(again.as_dict()) == dump_json(limit.as_dict())  # as results.json has it
+    assert again.fe_labels == limit.fe_labels
     # and the count equals an independent inertia of the stiffened K - tau M, at the
     # checkpoint and at points in the gaps above the 7th to the 12th mode
     K, M, fixed = limit.system.reduced()
