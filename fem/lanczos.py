@@ -50,12 +50,13 @@ class Steps:
         self.count = 0
 
 
-class _Stop(Exception):
-    """Raised from inside the operator to end the ARPACK run at the time limit."""
+class Stop(Exception):
+    """Raised from inside the operator to end a Lanczos run at the time limit."""
 
 
-class _Monitor:
-    """The shift-inverted operator, counting its calls against the limits."""
+class Monitor:
+    """The shift-inverted operator, counting the vectors it is applied to (Lanczos steps;
+    a block of ``b`` right-hand sides counts ``b``) against the limits."""
 
     def __init__(self, solve: Solve, limits: SolveLimits, start: float,
                  progress: Progress | None, budget: int, steps: Steps) -> None:
@@ -67,15 +68,36 @@ class _Monitor:
         return time.monotonic() - self.start
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
-        self.calls += 1
-        self.steps.count += 1
         elapsed = self.elapsed()
         limit = self.limits.time_limit_s
         if limit is not None and elapsed > limit:
-            raise _Stop
+            raise Stop
+        columns = 1 if b.ndim == 1 else b.shape[1]
+        self.calls += columns
+        self.steps.count += columns
         if self.progress is not None and elapsed > PROGRESS_AFTER_S:
             self.progress(self.steps.count, self.total, "eigen-solve: Lanczos steps")
         return self.solve(b)
+
+
+def time_limit_error(limits: SolveLimits, calls: int, count: int, n: int,
+                     sigma: float) -> ModelError:
+    """The error of a Lanczos run stopped at its time limit."""
+    return ModelError(
+        f"eigen-solve stopped at its time limit of {limits.time_limit_s:g} s "
+        f"([modes] time_limit_s) after {calls} Lanczos steps for {count} modes "
+        f"of {n} unknowns (shift {sigma:.4g} rad^2/s^2); raise the limit or ask for "
+        "fewer modes, and check the model's units (a mesh in mm makes the solve slow)")
+
+
+def no_convergence_message(found: int, count: int, limits: SolveLimits, monitor: Monitor,
+                           n: int, sigma: float, method: str = "ARPACK") -> str:
+    """The text of :class:`NoConvergence`."""
+    return (f"eigen-solve did not converge: {method} found {found} of {count} "
+            f"modes within {limits.max_iterations} restarts ([modes] max_iterations; "
+            f"{monitor.calls} Lanczos steps, {monitor.elapsed():.1f} s, {n} unknowns, shift "
+            f"{sigma:.4g} rad^2/s^2); raise the limit or ask for fewer modes, and check the "
+            "model's units and for nearly unrestrained parts")
 
 
 class NoConvergence(ModelError):
@@ -125,28 +147,19 @@ def lanczos_modes(
     """
     n = K.shape[0]
     ncv = min(n, max(2 * count + 1, count + 20))
-    monitor = _Monitor(solve, limits, start, progress, limits.max_iterations * ncv,
+    monitor = Monitor(solve, limits, start, progress, limits.max_iterations * ncv,
                        steps or Steps())
     op = spla.LinearOperator((n, n), matvec=monitor, dtype=float)
     v0 = np.random.default_rng(seed).standard_normal(n)  # generic and reproducible start
     try:
         lam, x = spla.eigsh(K, k=count, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0,
                             ncv=ncv, maxiter=limits.max_iterations)
-    except _Stop:
-        raise ModelError(
-            f"eigen-solve stopped at its time limit of {limits.time_limit_s:g} s "
-            f"([modes] time_limit_s) after {monitor.calls} Lanczos steps for {count} modes "
-            f"of {n} unknowns (shift {sigma:.4g} rad^2/s^2); raise the limit or ask for "
-            "fewer modes, and check the model's units (a mesh in mm makes the solve slow)"
-        ) from None
+    except Stop:
+        raise time_limit_error(limits, monitor.calls, count, n, sigma) from None
     except spla.ArpackNoConvergence as exc:
         raise NoConvergence(
-            f"eigen-solve did not converge: ARPACK found {len(exc.eigenvalues)} of {count} "
-            f"modes within {limits.max_iterations} restarts ([modes] max_iterations; "
-            f"{monitor.calls} Lanczos steps, {monitor.elapsed():.1f} s, {n} unknowns, shift "
-            f"{sigma:.4g} rad^2/s^2); raise the limit or ask for fewer modes, and check the "
-            "model's units and for nearly unrestrained parts", exc.eigenvalues
-        ) from None
+            no_convergence_message(len(exc.eigenvalues), count, limits, monitor, n, sigma),
+            exc.eigenvalues) from None
     except spla.ArpackError as exc:
         raise ModelError(f"eigen-solve failed in ARPACK ({exc}) for {count} modes of {n} "
                          f"unknowns at shift {sigma:.4g} rad^2/s^2") from None

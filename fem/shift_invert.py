@@ -18,6 +18,7 @@ import scipy.sparse.linalg as spla
 
 from cabdyn.core.errors import ModelError
 from cabdyn.core.progress import Progress
+from cabdyn.fem.block_lanczos import Breakdown, block_modes, use_block
 from cabdyn.fem.lanczos import NoConvergence, SolveLimits, Steps, lanczos_modes
 from cabdyn.fem.linalg import Factor, FactorizationError, factorize
 from cabdyn.fem.pencil import Pencil
@@ -162,14 +163,29 @@ def _sparse_modes(p: Problem, count: int, sigma: float, seed: int) -> Solution:
         below = _below_shift(p, sigma, factor)
         if below and sigma <= 0:
             raise not_definite(below, _nearest_below(p, factor, sigma), sigma)
-        lam, x = lanczos_modes(p.K, p.M, count, factor, sigma, limits=p.limits,
-                               start=p.start, progress=p.progress, seed=seed, steps=p.steps)
+        lam, x = _lanczos(p, count, factor, sigma, seed)
         if not np.all(np.isfinite(lam)):
             raise ModelError(singular_message(sigma))
     except BaseException:
         factor.release()
         raise
     return Solution(lam, x, sigma, below, factor, 1)
+
+
+def _lanczos(p: Problem, count: int, factor: Factor, sigma: float, seed: int
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The shift-invert Lanczos run: the block method for many modes of a large problem
+    (:func:`cabdyn.fem.block_lanczos.use_block`), ARPACK otherwise and when the block
+    method breaks down (a block it cannot orthonormalise, a Ritz vector whose true
+    residual disagrees with its estimate)."""
+    if use_block(p.n, count):
+        try:
+            return block_modes(p.K, p.M, count, factor, sigma, limits=p.limits,
+                               start=p.start, progress=p.progress, seed=seed, steps=p.steps)
+        except Breakdown:
+            pass
+    return lanczos_modes(p.K, p.M, count, factor, sigma, limits=p.limits, start=p.start,
+                         progress=p.progress, seed=seed, steps=p.steps)
 
 
 def _nearest_below(p: Problem, factor: Factor, sigma: float) -> float | None:
