@@ -87,7 +87,7 @@ def test_clustered_membrane_matches_closed_form(block: int) -> None:
     assert _residuals(K, M, lam, x).max() < 1e-12  # a few hundred eps
     np.testing.assert_allclose(x.T @ (M @ x), np.eye(count), atol=1e-10)
     # each repeated pair: the computed vectors span the eigenspace of the dense solve
-    dense_lam, dense_x = sla.eigh(K.toarray(), subset_by_index=[0, count - 1])
+    _, dense_x = sla.eigh(K.toarray(), subset_by_index=[0, count - 1])
     start = 0
     while start < count:
         stop = start + 1
@@ -165,7 +165,7 @@ def test_time_limit_is_a_model_error() -> None:
 def test_restart_limit_is_no_convergence() -> None:
     K, M, _ = _membrane(20)
     # a basis of 48 vectors cannot hold 36 converged pairs without restarting
-    with pytest.raises(NoConvergence, match="block Lanczos found .* of 36 modes within 0"):
+    with pytest.raises(NoConvergence, match=r"block Lanczos found .* of 36 modes within 0"):
         _run(K, M, 36, block=4, basis=48, limits=SolveLimits(max_iterations=0))
 
 
