@@ -12,21 +12,29 @@ Iteration
 ---------
 The basis ``V`` (``n x m``, ``V^T M V = I``) satisfies the Krylov-Schur relation
 ``OP V = V H + Q E`` with ``H`` symmetric, ``Q`` the next block (``M``-orthonormal,
-``M``-orthogonal to ``V``) and ``E`` its ``b x m`` coupling.  A block step orthogonalises
-``W = OP Q`` against ``[V, Q]`` (:func:`orthonormalise`: block classical Gram-Schmidt,
-at least two passes, the coefficients going into ``H``) and appends ``Q``.  When
-``m`` reaches the basis size the Ritz pairs of ``H`` are computed; a Ritz pair
-``(theta, V s)`` is converged when its Ritz estimate ``|E s|`` is at most
-``eps * max(eps^(2/3), |theta|)`` (``eps`` the double-precision rounding unit): the test
-ARPACK applies with ``tol = 0`` (``dsconv``), here on the ``M``-norm of the block
-residual.  Converged wanted pairs are locked (their coupling, at most that bound,
-is set to zero: they stay in the basis, fixed, and new vectors are still
-orthogonalised against them); the other wanted ones and some more are kept
-(thick restart) and the iteration goes on from ``Q``.
+``M``-orthogonal to ``V``) and ``E`` its ``b x m`` coupling.  A block step takes
+``W = OP Q``, subtracts the couplings known by symmetry (``V E^T``) and ``Q (M Q)^T W``
+(the Lanczos step), then orthogonalises against the whole basis by block classical
+Gram-Schmidt, one pass and more while a pass shrinks a column by more than the DGKS
+factor 0.717 (:func:`orthonormalise`; with ``FULL_PASSES = 2`` two full passes
+replace the Lanczos step: twice the cost, the same results), and orthonormalises the
+block in itself (SVQB).  Once the basis holds more vectors than modes are wanted, the
+Ritz pairs of ``H`` are computed after every block; a Ritz pair ``(theta, V s)`` is
+converged when its Ritz estimate ``|E s|`` is at most ``eps * max(eps^(2/3), |theta|)``
+(``eps`` the double-precision rounding unit): the test ARPACK applies with ``tol = 0``
+(``dsconv``), here on the ``M``-norm of the block residual.  When the basis is full,
+converged wanted pairs are locked (their coupling, at most that bound, is set to zero:
+they stay in the basis, fixed, and new vectors are still orthogonalised against them);
+the other wanted ones and as many more are kept (thick restart) and the iteration goes
+on from ``Q``.
 
-The returned vectors are purified as ARPACK's ``dseupd`` does in shift-invert mode
-(Ericsson and Ruhe): ``x = (V s + Q E s / theta)``, i.e. ``OP y / theta`` from the
-recurrence, which removes the components the last solve left.
+The returned vectors get one step of inverse iteration, ``x <- OP x / theta`` (block
+solves of :data:`REFINE_BLOCK` vectors): it removes the rounding the basis leaves in
+them (measured: residuals of the original pencil 3-4 times ARPACK's without it, at
+its level or below with it), and ``|x - OP x / theta|_M`` is the operator's true
+residual, checked against :data:`TRUE_RTOL` (the Ritz estimate only predicts it).
+This takes the place of ARPACK's purification (``dseupd``, shift-invert mode), which
+adds the last Lanczos block instead of solving.
 
 A block that loses rank (an invariant subspace reached, repeated eigenvalues with
 more copies than the block has vectors) is completed with random vectors
@@ -45,6 +53,9 @@ synchronization requirements", SIAM J. Sci. Comput. 23 (2002) 2165-2182 (SVQB).
 Ericsson, T., Ruhe, A., "The spectral transformation Lanczos method for the numerical
 solution of large sparse generalized symmetric eigenproblems", Math. Comp. 35 (1980)
 1251-1268 (purification).
+Daniel, J. W., Gragg, W. B., Kaufman, L., Stewart, G. W., "Reorthogonalization and stable
+algorithms for updating the Gram-Schmidt QR factorization", Math. Comp. 30 (1976)
+772-795.
 """
 
 from __future__ import annotations
@@ -66,11 +77,11 @@ from cabdyn.fem.lanczos import (
 from cabdyn.fem.linalg import Solve
 
 #: Vectors per block (right-hand sides of one solve).
-BLOCK_SIZE = 16
+BLOCK_SIZE = 8
 #: The block method is used for at least this many modes (else ARPACK).
-MIN_MODES = 40
+MIN_MODES = 80
 #: ... and at least this many unknowns.
-MIN_UNKNOWNS = 50_000
+MIN_UNKNOWNS = 100_000
 #: ``True``/``False`` forces the block method on/off whatever the size (tests); ``None``
 #: uses :data:`MIN_MODES` and :data:`MIN_UNKNOWNS`.
 FORCE: bool | None = None
@@ -84,6 +95,12 @@ RANK_RTOL = 1e-13
 #: least this, else the block is orthonormalised once more (the SVQB step amplified
 #: its remaining components along the basis by up to ``1 / sqrt`` of it).
 GRAM_MIN = 1e-2
+#: Another Gram-Schmidt pass follows one that shrank a column below this fraction of
+#: its norm (DGKS; ARPACK's ``dgetv0``/``dsaitr`` use the same 0.717).
+DGKS = 0.717
+#: Passes of Gram-Schmidt against the whole basis after the Lanczos step (which takes
+#: out the known couplings, :func:`block_modes`); :data:`DGKS` may add more.
+FULL_PASSES = 1
 #: Orthonormalisation rounds at most (projections and SVQB); beyond: a breakdown.
 MAX_ROUNDS = 8
 #: Right-hand sides per solve of the final refinement step.
@@ -121,9 +138,16 @@ def _gram(Q: np.ndarray, MQ: np.ndarray) -> np.ndarray:
 
 
 def orthonormalise(W: np.ndarray, V: np.ndarray, M: sp.spmatrix,
-                   rng: np.random.Generator, min_passes: int = 2
+                   rng: np.random.Generator, min_passes: int = 2, scale: float | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``W = V C + Q B``: ``Q`` ``M``-orthonormal and ``M``-orthogonal to ``V``.
+
+    Block classical Gram-Schmidt against ``V`` (``min_passes`` passes, then more while
+    a pass shrinks a column by more than :data:`DGKS`: the criterion of Daniel, Gragg,
+    Kaufman and Stewart), then SVQB within the block; a block whose scaled Gram matrix
+    had an eigenvalue below :data:`GRAM_MIN` goes through one more pass and SVQB.  A
+    column whose part of ``W`` is at most :data:`RANK_RTOL` times ``scale`` is lost:
+    replaced by a random vector, with a zero row in ``B``.
 
     Parameters
     ----------
@@ -135,7 +159,10 @@ def orthonormalise(W: np.ndarray, V: np.ndarray, M: sp.spmatrix,
     rng : Generator
         For the random columns that replace lost ones.
     min_passes : int
-        Projections against ``V`` before the first SVQB (two: "twice is enough").
+        Projections against ``V`` before the first SVQB.
+    scale : float, optional
+        The size of the block the lost columns are measured against (default: the
+        largest ``M``-norm of a column of ``W``).
 
     Returns
     -------
@@ -151,42 +178,49 @@ def orthonormalise(W: np.ndarray, V: np.ndarray, M: sp.spmatrix,
     j = V.shape[1]
     Q = W
     MQ = np.asarray(M @ Q)
-    scale = float(np.sqrt(np.max(np.einsum("ij,ij->j", Q, MQ), initial=0.0)))
+    norm = np.sqrt(np.clip(np.einsum("ij,ij->j", Q, MQ), 0.0, None))
+    if scale is None:
+        scale = float(norm.max(initial=0.0))
     C = np.zeros((j, b))
     B = np.eye(b)
     passes = min_passes if j else 0
     fresh = np.zeros(b, dtype=bool)  # random columns that replaced lost ones
     for _ in range(MAX_ROUNDS):
         STATS["rounds"] = STATS.get("rounds", 0) + 1
-        STATS["passes"] = STATS.get("passes", 0) + passes
-        for _ in range(passes):
+        done, shrunk = 0, False
+        while j and (done < passes or (done < passes + 2 and shrunk)):
             Ck = V.T @ MQ
             Q -= V @ Ck
             C += Ck @ B
             MQ = np.asarray(M @ Q)
-        G = _gram(Q, MQ)
-        d = np.sqrt(np.clip(np.diag(G), 0.0, None))
-        lost = ~fresh & (d * np.linalg.norm(B, axis=1) <= RANK_RTOL * scale)
+            new = np.sqrt(np.clip(np.einsum("ij,ij->j", Q, MQ), 0.0, None))
+            shrunk = bool(np.any(new < DGKS * norm))
+            norm, done = new, done + 1
+        STATS["passes"] = STATS.get("passes", 0) + done
+        lost = ~fresh & (norm * np.linalg.norm(B, axis=1) <= RANK_RTOL * scale)
         if lost.any():
             STATS["lost"] = STATS.get("lost", 0) + int(lost.sum())
             B[lost] = 0.0
             fresh |= lost
             Q[:, lost] = rng.standard_normal((n, int(lost.sum())))
             MQ[:, lost] = M @ Q[:, lost]
-            passes = 2 if j else 0
+            norm[lost] = np.sqrt(np.einsum("ij,ij->j", Q[:, lost], MQ[:, lost]))
+            passes = 2
             continue
-        if not np.all(d > 0.0):
+        if not np.all(norm > 0.0):
             break
-        theta, U = np.linalg.eigh(G / np.outer(d, d))
+        G = _gram(Q, MQ)
+        theta, U = np.linalg.eigh(G / np.outer(norm, norm))
         floor = max(float(theta[-1]) * EPS * EPS, np.finfo(float).tiny)
         theta = np.maximum(theta, floor)
-        T = (U / np.sqrt(theta)) / d[:, None]  # Q T is M-orthonormal
+        T = (U / np.sqrt(theta)) / norm[:, None]  # Q T is M-orthonormal
         Q = Q @ T
         MQ = MQ @ T
-        B = (np.sqrt(theta)[:, None] * U.T * d[None, :]) @ B  # T^-1 B
+        B = (np.sqrt(theta)[:, None] * U.T * norm[None, :]) @ B  # T^-1 B
         if theta[0] >= GRAM_MIN:
             return C, B, Q, MQ
-        passes = 1 if j else 0  # the SVQB step amplified what was left along V
+        norm = np.ones(b)
+        passes = 1  # the SVQB step amplified what was left along V
     raise Breakdown(f"a block of {b} vectors could not be orthonormalised against {j}")
 
 
@@ -199,9 +233,9 @@ def _rotate(V: np.ndarray, lo: int, hi: int, S: np.ndarray) -> None:
 
 
 def basis_size(count: int, block: int) -> int:
-    """Basis vectors before a restart: twice the modes (as ARPACK's ``ncv``), a whole
-    number of blocks, at least three blocks beyond the modes."""
-    m = max(2 * count, count + 3 * block)
+    """Basis vectors before a restart: 2.5 times the modes (ARPACK's ``ncv`` is twice), a
+    whole number of blocks, at least four blocks beyond the modes."""
+    m = max(-(-5 * count // 2), count + 4 * block)
     return -(-m // block) * block
 
 
@@ -246,8 +280,8 @@ def block_modes(
         while True:
             while True:
                 W = monitor(MQ_last)
-                C, Bk, Q, MQ_last = orthonormalise(W, V[:, :j + b], M, rng)
-                H[:j + b, j:j + b] = C  # rows :j are E^T (the coupling set before) to rounding
+                C, Bk, Q, MQ_last = _lanczos_step(W, V, H, j, b, M, MQ_last, rng)
+                H[:j + b, j:j + b] = C
                 j += b
                 H[j:j + b, :j] = 0.0
                 H[j:j + b, j - b:j] = Bk
@@ -278,6 +312,31 @@ def block_modes(
             j, locked = _restart(V, H, locked, j, b, theta, S, done, wanted, keep_max)
     except Stop:
         raise time_limit_error(limits, monitor.calls, count, n, sigma) from None
+
+
+def _lanczos_step(W: np.ndarray, V: np.ndarray, H: np.ndarray, j: int, b: int,
+                  M: sp.spmatrix, MQ: np.ndarray, rng: np.random.Generator
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``W = OP Q`` (``Q = V[:, j:j+b]``) orthonormalised against ``V[:, :j+b]``.
+
+    The Lanczos step first: ``V[:, :j]^T M W = E^T`` by symmetry (``E = H[j:j+b, :j]``,
+    nonzero on the last block, or on the kept Ritz vectors after a restart) and
+    ``A = (M Q)^T W``; then :data:`FULL_PASSES` of Gram-Schmidt against the whole basis
+    take out what rounding left (:func:`orthonormalise`).
+    """
+    scale = float(np.sqrt(np.max(np.abs(np.einsum("ij,ij->j", W, MQ)), initial=0.0)))
+    E = H[j:j + b, :j]
+    nz = np.flatnonzero(np.any(E != 0.0, axis=0))
+    lo = int(nz[0]) if nz.size else j
+    C0 = np.zeros((j + b, b))
+    if FULL_PASSES < 2:
+        C0[lo:j] = E[:, lo:j].T
+        W -= V[:, lo:j] @ C0[lo:j]
+        C0[j:] = MQ.T @ W
+        W -= V[:, j:j + b] @ C0[j:]
+    C, Bk, Q, MQn = orthonormalise(W, V[:, :j + b], M, rng, max(FULL_PASSES, 1),
+                                   scale=max(scale, np.finfo(float).tiny))
+    return C + C0, Bk, Q, MQn
 
 
 def _ritz(H: np.ndarray, locked: int, j: int, b: int

@@ -3,8 +3,11 @@
 ``K phi = omega^2 M phi`` is solved on the unconstrained DOFs with ARPACK
 (:func:`cabdyn.fem.lanczos.lanczos_modes`) in shift-invert mode, the operator
 ``(K - sigma M)^-1`` coming from one sparse factorisation
-(:func:`cabdyn.fem.linalg.factorize`).  Problems with at most ``DENSE_LIMIT``
-free DOFs use the same spectral transformation with dense LAPACK.
+(:func:`cabdyn.fem.linalg.factorize`); many modes of a large problem are found by a
+block Lanczos method with multi-right-hand-side solves instead
+(:mod:`cabdyn.fem.block_lanczos`, ARPACK its fallback), under the same checks.
+Problems with at most ``DENSE_LIMIT`` free DOFs use the same spectral transformation
+with dense LAPACK.
 
 Shift
 -----
