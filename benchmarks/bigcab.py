@@ -211,6 +211,8 @@ si.factorize = timed("shift-invert factorisations", si.factorize)
 modal.factorize = timed("shift-invert factorisations", modal.factorize)
 si.lanczos_modes = timed("Lanczos incl. solves", si.lanczos_modes)
 modal.lanczos_modes = timed("Lanczos incl. solves", modal.lanczos_modes)
+if hasattr(si, "block_modes"):
+    si.block_modes = timed("Lanczos incl. solves", si.block_modes)
 pardiso._solve = timed("solves with the factor", pardiso._solve)
 sturm.inertia = timed("Sturm count (LDL^T)", sturm.inertia)
 pipeline.compare = timed("cross-check (compare)", pipeline.compare)

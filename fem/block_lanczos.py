@@ -276,11 +276,13 @@ def block_modes(
     V[:, :b] = Q
     MQ_last = MQ  # M times the last block of the basis (the next solve's right-hand sides)
     j, locked, restarts = 0, 0, 0  # basis V[:, :j], next block V[:, j:j+b]
+    op_norm = 0.0  # largest Rayleigh quotient met: a lower bound of |OP|_M
     try:
         while True:
             while True:
                 W = monitor(MQ_last)
-                C, Bk, Q, MQ_last = _lanczos_step(W, V, H, j, b, M, MQ_last, rng)
+                C, Bk, Q, MQ_last, op_norm = _lanczos_step(W, V, H, j, b, M, MQ_last, rng,
+                                                           op_norm)
                 H[:j + b, j:j + b] = C
                 j += b
                 H[j:j + b, :j] = 0.0
@@ -315,8 +317,8 @@ def block_modes(
 
 
 def _lanczos_step(W: np.ndarray, V: np.ndarray, H: np.ndarray, j: int, b: int,
-                  M: sp.spmatrix, MQ: np.ndarray, rng: np.random.Generator
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                  M: sp.spmatrix, MQ: np.ndarray, rng: np.random.Generator, scale: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """``W = OP Q`` (``Q = V[:, j:j+b]``) orthonormalised against ``V[:, :j+b]``.
 
     The Lanczos step first: ``V[:, :j]^T M W = E^T`` by symmetry (``E = H[j:j+b, :j]``,
@@ -324,7 +326,9 @@ def _lanczos_step(W: np.ndarray, V: np.ndarray, H: np.ndarray, j: int, b: int,
     ``A = (M Q)^T W``; then :data:`FULL_PASSES` of Gram-Schmidt against the whole basis
     take out what rounding left (:func:`orthonormalise`).
     """
-    scale = float(np.sqrt(np.max(np.abs(np.einsum("ij,ij->j", W, MQ)), initial=0.0)))
+    # the size lost columns are measured against: |OP|_M, bounded from below by the
+    # largest Rayleigh quotient |q^T M OP q| met so far
+    scale = max(scale, float(np.max(np.abs(np.einsum("ij,ij->j", W, MQ)))))
     E = H[j:j + b, :j]
     nz = np.flatnonzero(np.any(E != 0.0, axis=0))
     lo = int(nz[0]) if nz.size else j
@@ -336,7 +340,7 @@ def _lanczos_step(W: np.ndarray, V: np.ndarray, H: np.ndarray, j: int, b: int,
         W -= V[:, j:j + b] @ C0[j:]
     C, Bk, Q, MQn = orthonormalise(W, V[:, :j + b], M, rng, max(FULL_PASSES, 1),
                                    scale=max(scale, np.finfo(float).tiny))
-    return C + C0, Bk, Q, MQn
+    return C + C0, Bk, Q, MQn, scale
 
 
 def _ritz(H: np.ndarray, locked: int, j: int, b: int
