@@ -269,30 +269,13 @@ def test_square_plate_pair_counted_whole() -> None:
     assert res.sturm.checkpoint > lam[1] * (1 + 1e-6)
 
 
-def _drop_lowest(monkeypatch, module, calls: int | None) -> list[int]:
-    """Make ``module.lanczos_modes`` lose its lowest eigenpair (the first ``calls`` times,
-    or always), as a Lanczos run that missed a mode would."""
-    real = module.lanczos_modes
-    made: list[int] = []
 
-    def lossy(*args, **kwargs):
-        lam, x = real(*args, **kwargs)
-        made.append(lam.size)
-        if calls is None or len(made) <= calls:
-            keep = np.argsort(lam)[1:]
-            return lam[keep], x[:, keep]
-        return lam, x
-
-    monkeypatch.setattr(module, "lanczos_modes", lossy)
-    return made
-
-
-def test_sturm_mismatch_is_detected_and_repaired(monkeypatch) -> None:
+def test_sturm_mismatch_is_detected_and_repaired(lose_lowest) -> None:
     import cabdyn.fem.shift_invert
 
     K, M = _chain(120, seed=10)
     fixed = np.arange(6)  # no zero modes: one Lanczos run, then the check
-    made = _drop_lowest(monkeypatch, cabdyn.fem.shift_invert, calls=1)
+    made = lose_lowest(cabdyn.fem.shift_invert, calls=1)
     res = solve_modes(K, M, 10, fixed=fixed)
     free = np.setdiff1d(np.arange(K.shape[0]), fixed)
     ref = _dense_freqs(K[free][:, free], M[free][:, free])[:10]
@@ -300,13 +283,12 @@ def test_sturm_mismatch_is_detected_and_repaired(monkeypatch) -> None:
     assert len(made) == 1 and res.sturm.passed and res.sturm.solves == 2  # one deflated run
 
 
-def test_persistent_sturm_mismatch_is_an_error(monkeypatch) -> None:
+def test_persistent_sturm_mismatch_is_an_error(lose_lowest) -> None:
     import cabdyn.fem.modal
     import cabdyn.fem.shift_invert
 
     K, M = _chain(120, seed=11)
-    _drop_lowest(monkeypatch, cabdyn.fem.shift_invert, calls=None)
-    _drop_lowest(monkeypatch, cabdyn.fem.modal, calls=None)
+    lose_lowest(cabdyn.fem.shift_invert, cabdyn.fem.modal, calls=None)
     with pytest.raises(ModelError, match=r"Sturm check failed .* by the inertia of K - tau M"):
         solve_modes(K, M, 10, fixed=np.arange(6))
 
@@ -467,18 +449,9 @@ def test_mode_signs_do_not_depend_on_the_solve() -> None:
         assert np.all(shapes[big, np.arange(shapes.shape[1])] > 0)
 
 
-def _counting_factorisations(monkeypatch) -> list[float]:
-    """Record the checkpoints at which solve_modes factorises K - tau M to count."""
-    import cabdyn.fem.modal as modal
 
-    taus = []
-    real = modal.eigenvalues_below
-    monkeypatch.setattr(modal, "eigenvalues_below",
-                        lambda p, tau: (taus.append(tau), real(p, tau))[1])
-    return taus
-
-
-def test_known_count_is_the_sturm_check_and_saves_the_counting_factorisation(monkeypatch):
+def test_known_count_is_the_sturm_check_and_saves_the_counting_factorisation(
+        counting_factorisations):
     # A count made before the solve (sturm_count at a point in a gap above the 12th of the
     # dense eigenvalues) checks the solve of 12 modes: no factorisation of K - tau M of the
     # solve's own; without it the solve counts at its own checkpoint (one factorisation).
@@ -491,7 +464,7 @@ def test_known_count_is_the_sturm_check_and_saves_the_counting_factorisation(mon
     f = 0.5 * (ref[11] + ref[12])
     known = sturm_count(K, M, f, fixed)
     assert known[1] == 12 and known[0] == pytest.approx((2 * np.pi * f) ** 2)
-    taus = _counting_factorisations(monkeypatch)
+    taus = counting_factorisations()
     res = solve_modes(K, M, 12, fixed=fixed, known_below=known)
     assert taus == []
     assert res.sturm.passed and res.sturm.checkpoint == known[0]
@@ -502,7 +475,7 @@ def test_known_count_is_the_sturm_check_and_saves_the_counting_factorisation(mon
     np.testing.assert_allclose(plain.frequencies_hz, res.frequencies_hz, rtol=1e-10)
 
 
-def test_known_count_that_does_not_cover_the_modes_is_not_used(monkeypatch):
+def test_known_count_that_does_not_cover_the_modes_is_not_used(counting_factorisations):
     # A count below fewer modes than wanted (8 below the point, 12 wanted) cannot check
     # the 9th to 12th: the solve makes its own checkpoint above the 12th.
     from cabdyn.fem.modal import sturm_count
@@ -513,7 +486,7 @@ def test_known_count_that_does_not_cover_the_modes_is_not_used(monkeypatch):
     ref = _dense_freqs(K[free][:, free], M[free][:, free])
     known = sturm_count(K, M, 0.5 * (ref[7] + ref[8]), fixed)
     assert known[1] == 8
-    taus = _counting_factorisations(monkeypatch)
+    taus = counting_factorisations()
     res = solve_modes(K, M, 12, fixed=fixed, known_below=known)
     assert len(taus) == 1 and res.sturm.passed and res.sturm.checkpoint > ref[11]
 

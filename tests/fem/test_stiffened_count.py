@@ -11,6 +11,8 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+import cabdyn.fem.modal
+import cabdyn.fem.shift_invert
 from cabdyn.core.errors import ModelError
 from cabdyn.core.zero_modes import mode_scales
 from cabdyn.fem.modal import solve_modes
@@ -103,15 +105,6 @@ def test_static_blocks_are_solved_as_if_alone() -> None:
                                atol=1e-8 * np.abs(direct).max())
 
 
-def _counting_factorisations(monkeypatch) -> list[float]:
-    import cabdyn.fem.modal as modal
-
-    taus = []
-    real = modal.eigenvalues_below
-    monkeypatch.setattr(modal, "eigenvalues_below",
-                        lambda p, tau: (taus.append(tau), real(p, tau))[1])
-    return taus
-
 
 def _stiffened_setup(seed: int):
     K_str, K_m, M, dofs, k = _mounted_chain(seed=seed)
@@ -122,9 +115,9 @@ def _stiffened_setup(seed: int):
     return K_s, M, count
 
 
-def test_the_stiffened_solve_is_checked_without_a_factorisation(monkeypatch) -> None:
+def test_the_stiffened_solve_is_checked_without_a_factorisation(counting_factorisations) -> None:
     K_s, M, count = _stiffened_setup(seed=3)
-    taus = _counting_factorisations(monkeypatch)
+    taus = counting_factorisations()
     res = solve_modes(K_s, M, 12, count_below=count)
     assert taus == [] and res.sturm.passed
     _assert_frequencies(res, K_s, M)
@@ -134,39 +127,20 @@ def test_the_stiffened_solve_is_checked_without_a_factorisation(monkeypatch) -> 
     np.testing.assert_array_equal(plain.frequencies_hz, res.frequencies_hz)  # same solve
 
 
-def _drop_lowest(monkeypatch, calls: int | None) -> list[int]:
-    import cabdyn.fem.modal
-    import cabdyn.fem.shift_invert
 
-    made: list[int] = []
-    for module in (cabdyn.fem.shift_invert, cabdyn.fem.modal):
-        real = module.lanczos_modes
-
-        def lossy(*args, _real=real, **kwargs):
-            lam, x = _real(*args, **kwargs)
-            made.append(lam.size)
-            if calls is None or len(made) <= calls:
-                keep = np.argsort(lam)[1:]
-                return lam[keep], x[:, keep]
-            return lam, x
-
-        monkeypatch.setattr(module, "lanczos_modes", lossy)
-    return made
-
-
-def test_a_missed_mode_is_caught_and_repaired(monkeypatch) -> None:
+def test_a_missed_mode_is_caught_and_repaired(counting_factorisations, lose_lowest) -> None:
     # The Lanczos run loses its lowest mode: the count (no factorisation) says one more
     # eigenvalue lies below the checkpoint than computed, and a deflated run finds it.
     K_s, M, count = _stiffened_setup(seed=4)
-    taus = _counting_factorisations(monkeypatch)
-    made = _drop_lowest(monkeypatch, calls=1)
+    taus = counting_factorisations()
+    made = lose_lowest(cabdyn.fem.shift_invert, cabdyn.fem.modal, calls=1)
     res = solve_modes(K_s, M, 12, count_below=count)
     assert len(made) == 2 and taus == [] and res.sturm.passed and res.sturm.solves == 2
     _assert_frequencies(res, K_s, M)
 
 
-def test_a_mode_missed_every_time_is_an_error(monkeypatch) -> None:
+def test_a_mode_missed_every_time_is_an_error(lose_lowest) -> None:
     K_s, M, count = _stiffened_setup(seed=5)
-    _drop_lowest(monkeypatch, calls=None)
+    lose_lowest(cabdyn.fem.shift_invert, cabdyn.fem.modal, calls=None)
     with pytest.raises(ModelError, match=r"Sturm check failed .* without a factorisation"):
         solve_modes(K_s, M, 12, count_below=count)

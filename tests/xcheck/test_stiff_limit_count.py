@@ -12,16 +12,6 @@ from cabdyn.fem.system import stiffened_system
 from cabdyn.outputs import dump_json
 
 
-def _counting_factorisations(monkeypatch) -> list[float]:
-    import cabdyn.fem.modal as modal
-
-    taus = []
-    real = modal.eigenvalues_below
-    monkeypatch.setattr(modal, "eigenvalues_below",
-                        lambda p, tau: (taus.append(tau), real(p, tau))[1])
-    return taus
-
-
 @pytest.fixture(params=["box", "br400"])
 def cab(request, box_model):
     if request.param == "box":
@@ -29,7 +19,7 @@ def cab(request, box_model):
     return pipeline.load_model(pipeline.builtin_fe_model_path())
 
 
-def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, monkeypatch):
+def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, counting_factorisations):
     with_flex = pipeline.analyse(cab, response=True, flexibility=True)
     plain = pipeline.analyse(cab, response=True)
     assert plain.mount_flexibility is None
@@ -38,7 +28,7 @@ def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, monkeyp
         # stops at a backward error of 5e-10, not converged (1e-14): no flexibility, and
         # the limit factorises to count, as before
         assert cab.name == "box.toml" and pipeline.limit_count(with_flex, 1e5) is None
-        taus = _counting_factorisations(monkeypatch)
+        taus = counting_factorisations()
         limit, before = (pipeline.stiff_limit(r, 1e5) for r in (with_flex, plain))
         assert len(taus) == 2
         np.testing.assert_array_equal(limit.fe_modes.frequencies_hz,
@@ -50,7 +40,7 @@ def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, monkeyp
         np.testing.assert_array_equal(s.static.x, s0.static.x)
     np.testing.assert_array_equal(s.frequencies_hz, s0.frequencies_hz)
     scale = pipeline.stiff_limit_scale(with_flex)
-    taus = _counting_factorisations(monkeypatch)
+    taus = counting_factorisations()
     limit = pipeline.stiff_limit(with_flex, scale)
     assert taus == []  # no factorisation of K - tau M for the limit's check
     before = pipeline.stiff_limit(plain, scale)
