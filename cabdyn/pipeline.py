@@ -313,8 +313,10 @@ def analyse(
         at_least, known = counted.modes, (counted.tau, counted.below)
         loads = static_loads(model, system, fe_excitation(model))
     mounts = mount_unit_loads(system) if flexibility and system.grounded else None
-    rhs = loads if mounts is None else (loads, mounts[1]) if loads is not None \
-        else (mounts[1],)
+    if mounts is None:
+        rhs = loads
+    else:  # the mounts' unit loads as a block of their own, after the response's
+        rhs = (mounts[1],) if loads is None else (loads, mounts[1])
     solved, solved_for, flex = None, 0, None
     while True:
         need = max(wanted, at_least or 0)
@@ -325,8 +327,8 @@ def analyse(
             solved_for = need
             if mounts is not None:  # the mounts' block apart: the response's as alone
                 flex = mount_flexibility(mounts[0], mounts[2], solved.static[-1])
-                solved = replace(solved, static=solved.static[0] if loads is not None
-                                 else None)
+                response_static = None if loads is None else solved.static[0]
+                solved = replace(solved, static=response_static)
         fe = solved.lowest(wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
                              fe.shapes, system.M, R, threshold)
