@@ -33,11 +33,14 @@ from cabdyn.fem.analysis import (
     modal_analysis,
     mount_flexibility,
     mount_unit_loads,
+    stiffened_fe_modes,
 )
 from cabdyn.fem.loader import load_fe_model
 from cabdyn.fem.massprops import MassProperties, mass_properties
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.rigid import rigid_body_vectors
+from cabdyn.fem.static import KrylovLoads, Loads
+from cabdyn.fem.stiffened import KRYLOV_DEPTH
 from cabdyn.fem.sturm import StiffenedCount, stiffened_count
 from cabdyn.fem.system import FESystem, build_system, stiffened_system
 from cabdyn.lumped.model import LumpedModel
@@ -315,8 +318,10 @@ def analyse(
     mounts = mount_unit_loads(system) if flexibility and system.grounded else None
     if mounts is None:
         rhs = loads
-    else:  # the mounts' unit loads as a block of their own, after the response's
-        rhs = (mounts[1],) if loads is None else (loads, mounts[1])
+    else:  # the mounts' unit loads as a block of their own, after the response's, with
+        # the Krylov blocks from which the stiff-cab limit takes its modes
+        flex_loads = KrylovLoads(mounts[1], KRYLOV_DEPTH)
+        rhs = (flex_loads,) if loads is None else (loads, flex_loads)
     solved, solved_for, flex = None, 0, None
     while True:
         need = max(wanted, at_least or 0)
@@ -355,7 +360,7 @@ def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool
 
 def fe_modes(model: FEModel, system: FESystem, count: int, *,
              known_below: tuple[float, int] | None = None,
-             static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+             static_rhs: Loads | tuple[Loads, ...] | None = None,
              count_below: Callable[[float], int | None] | None = None) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
@@ -513,11 +518,24 @@ def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     # properties, the lumped model and its modes, the rigid-body vectors.
     model = scale_stiffness(result.model, scale)
     system = stiffened_system(system, scale)
-    fe = fe_modes(model, system, LIMIT_MODES, count_below=limit_count(result, scale))
+    count = limit_count(result, scale)
     lmodes = result.lumped_modes
     R = rigid_body_vectors(system.coords, result.mass.centroid_m)
-    comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz, fe.shapes,
-                         system.M, R, result.comparison.threshold)
+
+    def compared(fe: FEModes) -> Comparison:
+        return compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz, fe.shapes,
+                       system.M, R, result.comparison.threshold)
+
+    fe = None
+    if count is not None:  # from the reduced basis, kept when it pairs every lumped mode
+        fe, _ = stiffened_fe_modes(system, result.solved_modes or result.fe_modes,
+                                   result.mount_flexibility, scale, count, LIMIT_MODES)
+        comparison = None if fe is None else compared(fe)
+        if comparison is not None and len(comparison.pairs) < lmodes.frequencies_hz.size:
+            fe = None
+    if fe is None:
+        fe = fe_modes(model, system, LIMIT_MODES, count_below=count)
+        comparison = compared(fe)
     share = structure_strain_share(system.K_structure, fe.shapes, fe.eigenvalues)
     return CrossCheck(model, system, result.mass, result.lumped, lmodes, fe, comparison,
                       fe_mode_labels(comparison, result.lumped), share, scale)

@@ -206,6 +206,17 @@ def _lowered(limit: CrossCheck) -> str:
             f"cannot be told from rigid-body modes (cabdyn.pipeline.stiff_limit_scale).")
 
 
+def _made(limit: CrossCheck) -> str:
+    """How the stiff-cab limit's modes were found (empty for its own eigen-solve)."""
+    bounds = limit.fe_modes.bounds
+    if bounds is None:
+        return ""
+    return (f" Its mount modes come from the modelled cab's modes and static flexibility "
+            f"at the mounts (a reduced basis, no eigen-solve of the stiffened cab), each "
+            f"frequency within {50 * float(bounds.max()):.2g} % of the stiffened cab's "
+            f"(cabdyn.fem.stiffened).")
+
+
 def limit_section(result: CrossCheck, limit: CrossCheck) -> list[Block]:
     """The stiff-cab limit beside the modelled cab: what the cab's flexibility does."""
     c, cl = result.comparison, limit.comparison
@@ -225,7 +236,8 @@ def limit_section(result: CrossCheck, limit: CrossCheck) -> list[Block]:
                       f"{np.sqrt(limit.stiffness_scale):.0f} times and the mount modes tend "
                       f"to those of the rigid cab, which checks the FE-to-lumped chain. The "
                       f"last column is the effect of the modelled cab's flexibility on each "
-                      f"mount mode: 100 (f_FE - f_limit) / f_limit.{_lowered(limit)}"),
+                      f"mount mode: 100 (f_FE - f_limit) / f_limit.{_made(limit)}"
+                      f"{_lowered(limit)}"),
             table(("lumped mode", "dominant", "lumped [Hz]", "FE, stiff cab [Hz]",
                    "error [%]", "MAC", "FE, as modelled [Hz]", "flexibility [%]"), rows)]
 

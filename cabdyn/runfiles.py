@@ -209,9 +209,12 @@ def write_files(result: CrossCheck, stage: Path, *, thesis: bool = False, gif: b
     pending, shown = images
     data = result.as_dict()
     if limit is not None:
+        bounds = limit.fe_modes.bounds
         data["stiff_limit"] = limit.comparison.as_dict() | {
             "stiffness_scale": limit.stiffness_scale,
-            "requested_scale": limit.requested_scale or limit.stiffness_scale}
+            "requested_scale": limit.requested_scale or limit.stiffness_scale,
+            "method": "eigen-solve" if bounds is None else "reduced basis",
+            "eigenvalue_bounds": None if bounds is None else bounds}
     if inputs is not None:
         data["inputs"] = inputs.as_dict()
     response_charts: dict[str, Path] = {}

@@ -24,12 +24,14 @@ from scipy.sparse.csgraph import connected_components
 
 from cabdyn.core.errors import ModelError
 from cabdyn.core.progress import Progress
+from cabdyn.core.zero_modes import zero_mask, zero_threshold
 from cabdyn.fem.lanczos import SolveLimits
 from cabdyn.fem.massprops import mass_properties
 from cabdyn.fem.modal import mechanism_report, solve_modes
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.rigid import participation, rigid_body_vectors
-from cabdyn.fem.static import StaticSolution
+from cabdyn.fem.static import Loads, StaticSolution
+from cabdyn.fem.stiffened import stiffened_modes
 from cabdyn.fem.sturm import SturmCheck
 from cabdyn.fem.system import FESystem, build_system
 
@@ -98,6 +100,10 @@ class FEModes:
         ``K^-1 B`` of the ``static_rhs`` given to :func:`modal_analysis`, on the full DOF
         numbering (as ``shapes``), from the eigen-solve's factor
         (:mod:`cabdyn.fem.static`); a tuple for a tuple of load blocks.
+    bounds : (k,) float or None
+        For modes from a reduced basis (:func:`stiffened_fe_modes`): an eigenvalue lies
+        within ``theta / (1 +- bound)`` of each (:mod:`cabdyn.fem.stiffened`);
+        ``None`` for modes of an eigen-solve, converged to its own tolerance.
     """
 
     frequencies_hz: np.ndarray
@@ -116,6 +122,7 @@ class FEModes:
     sturm: SturmCheck | None = None
     zero_thresholds: np.ndarray | None = None
     static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
+    bounds: np.ndarray | None = None
 
     def lowest(self, k: int) -> FEModes:
         """The lowest ``k`` of these modes (all when there are fewer), sharing the arrays.
@@ -134,7 +141,8 @@ class FEModes:
                        zero_modes=min(self.zero_modes, k), participation=self.participation[:k],
                        effective_mass=self.effective_mass[:k],
                        effective_mass_pct=self.effective_mass_pct[:k],
-                       zero_thresholds=thresholds)
+                       zero_thresholds=thresholds,
+                       bounds=None if self.bounds is None else self.bounds[:k])
 
 
 def modal_analysis(
@@ -145,7 +153,7 @@ def modal_analysis(
     strict: bool = True,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
-    static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+    static_rhs: Loads | tuple[Loads, ...] | None = None,
     count_below: Callable[[float], int | None] | None = None,
 ) -> FEModes:
     """Lowest natural modes of ``model`` with participation and zero-mode checks.
@@ -213,6 +221,57 @@ def modal_analysis(
                    red.n_free, system.ndof, mechanism, res.sturm, res.zero_thresholds[:k],
                    tuple(_expanded(red, b) for b in res.static)
                    if isinstance(res.static, tuple) else _expanded(red, res.static))
+
+
+def stiffened_fe_modes(system: FESystem, modes: FEModes, flexibility: MountFlexibility,
+                       scale: float, count: Callable[[float], int | None], wanted: int
+                       ) -> tuple[FEModes | None, str]:
+    """The lowest modes of the cab with its structure ``scale`` times stiffer, from the
+    modes and mount flexibility of the cab as built (:mod:`cabdyn.fem.stiffened`): no
+    factorisation, each eigenvalue bounded and the count checked.
+
+    Parameters
+    ----------
+    system : FESystem
+        The stiffened system (:func:`cabdyn.fem.system.stiffened_system`).
+    modes : FEModes
+        The cab as built on its mounts, Sturm-checked; the modes below its checkpoint are
+        used (all of them: the check confirmed none is missing).
+    flexibility : MountFlexibility
+        Of the same solve, with its Krylov blocks
+        (:data:`cabdyn.fem.stiffened.KRYLOV_DEPTH`).
+    scale : float
+    count : callable
+        Eigenvalues of the stiffened pencil below a point
+        (:class:`cabdyn.fem.sturm.StiffenedCount`).
+    wanted : int
+
+    Returns
+    -------
+    (FEModes or None, str)
+        ``None`` and the reason when the basis cannot give them; then the stiffened
+        pencil is solved as usual (:func:`modal_analysis`).
+    """
+    check = modes.sturm
+    if check is None or not check.passed or modes.expected_zero_modes or modes.zero_modes:
+        return None, "the cab's modes are not a Sturm-checked set on its mounts"
+    use = modes.eigenvalues < check.checkpoint
+    found, why = stiffened_modes(scale, system.K, system.M, modes.eigenvalues[use],
+                                 modes.shapes[:, use], flexibility.dofs,
+                                 flexibility.stiffness, flexibility.krylov, count, wanted)
+    if found is None:
+        return None, why
+    lam, x = found.eigenvalues, found.shapes
+    thresholds = zero_threshold(found.scales)
+    if np.any(zero_mask(lam, thresholds)):
+        return None, "a stiffened mode is at the rounding level (a zero mode)"
+    R = rigid_body_vectors(system.coords, modes.reference_m)
+    gamma, eff = participation(x, system.M, R)
+    totals = modes.rigid_totals
+    pct = 100.0 * eff / np.where(totals > 0, totals, 1.0)
+    return FEModes(np.sqrt(lam) / (2 * np.pi), lam, x, 0, 0, modes.reference_m, gamma, eff,
+                   pct, totals, modes.ndof, modes.ndof_total, None, found.sturm, thresholds,
+                   None, found.bounds), why
 
 
 def _expanded(red, static: StaticSolution | None) -> StaticSolution | None:
@@ -315,13 +374,20 @@ class MountFlexibility:
     flexibility : (r, r) float
         ``E^T K^-1 E``.
     static : StaticSolution
-        The solution it is taken from (backward error, convergence).
+        The solution it is taken from (backward error, convergence): ``K^-1 E``, followed
+        by the further blocks ``K^-1 M`` of the one before when the loads were
+        :class:`cabdyn.fem.static.KrylovLoads` (``krylov``).
     """
 
     dofs: np.ndarray
     stiffness: np.ndarray
     flexibility: np.ndarray
     static: StaticSolution
+
+    @property
+    def krylov(self) -> np.ndarray:
+        """``[K^-1 E | K^-1 M K^-1 E | ...]`` on the full numbering, ``(ndof, depth r)``."""
+        return self.static.x
 
 
 def mount_unit_loads(system: FESystem) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -350,7 +416,9 @@ def mount_unit_loads(system: FESystem) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def mount_flexibility(dofs: np.ndarray, stiffness: np.ndarray,
                       static: StaticSolution | None) -> MountFlexibility | None:
     """:class:`MountFlexibility` from the static solution of :func:`mount_unit_loads`'
-    loads on the full numbering (``None`` when it is missing or did not converge)."""
+    loads on the full numbering (``None`` when it is missing or did not converge); its
+    first ``len(dofs)`` columns are ``K^-1 E``, any further ones the Krylov blocks of
+    :class:`cabdyn.fem.static.KrylovLoads`."""
     if static is None or not static.converged:
         return None
-    return MountFlexibility(dofs, stiffness, np.asarray(static.x[dofs]), static)
+    return MountFlexibility(dofs, stiffness, np.asarray(static.x[dofs, :len(dofs)]), static)

@@ -53,6 +53,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 import scipy.sparse as sp
@@ -72,7 +73,14 @@ from cabdyn.fem.shift_invert import (
     not_definite,
     solve_free,
 )
-from cabdyn.fem.static import StaticSolution, refined_static, static_direct
+from cabdyn.fem.static import (
+    Loads,
+    StaticSolution,
+    loads_on,
+    refined_static,
+    static_block,
+    static_direct,
+)
 from cabdyn.fem.sturm import GAP_RTOL, SturmCheck, checkpoint
 
 __all__ = ["MechanismReport", "ModalResult", "SolveLimits", "StaticSolution", "SturmCheck",
@@ -257,7 +265,7 @@ def _deflated_modes(p: Problem, sigma: float, lam: np.ndarray, x: np.ndarray, mo
 
 def _verified(p: Problem, count: int, sigma: float | None,
               known: tuple[float, int] | None = None,
-              rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+              rhs: Loads | tuple[Loads, ...] | None = None,
               ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck,
                          StaticSolution | tuple[StaticSolution | None, ...] | None]:
     """Solve, check definiteness and the Sturm count; repair a mismatch (module docstring).
@@ -278,8 +286,11 @@ def _verified(p: Problem, count: int, sigma: float | None,
         sparse = s.factor is not None
         if rhs is not None and static is None:
             blocks = rhs if isinstance(rhs, tuple) else (rhs,)
-            solved = tuple(refined_static(p.K, s.factor, s.sigma, s.lam, s.x, b) if sparse
-                           else static_direct(p.K, b, p.backend) for b in blocks)
+            if sparse:
+                solve = partial(refined_static, p.K, s.factor, s.sigma, s.lam, s.x)
+            else:
+                solve = partial(static_direct, p.K, backend=p.backend)
+            solved = tuple(static_block(b, p.M, solve) for b in blocks)
             static = solved if isinstance(rhs, tuple) else solved[0]
         if sparse:
             s.factor.release()
@@ -321,7 +332,7 @@ def solve_modes(
     limits: SolveLimits | None = None,
     progress: Progress | None = None,
     known_below: tuple[float, int] | None = None,
-    static_rhs: np.ndarray | tuple[np.ndarray, ...] | None = None,
+    static_rhs: Loads | tuple[Loads, ...] | None = None,
     count_below: Callable[[float], int | None] | None = None,
 ) -> ModalResult:
     """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``, Sturm-checked.
@@ -363,7 +374,8 @@ def solve_modes(
         wanted: made with the shift-invert factor and iterative refinement
         (:func:`cabdyn.fem.static.refined_static`), returned in ``static``.  A tuple of
         such blocks is solved block by block (the same as each alone) and ``static`` is
-        then a tuple of solutions.
+        then a tuple of solutions.  A :class:`cabdyn.fem.static.KrylovLoads` block also
+        solves the blocks ``K^-1 M`` of the one before (its solution has them side by side).
     count_below : callable, optional
         ``count_below(tau)``: the eigenvalues below ``tau`` [rad^2/s^2] found without a
         factorisation (e.g. :class:`cabdyn.fem.sturm.StiffenedCount`), or ``None`` when it
@@ -399,9 +411,9 @@ def solve_modes(
     p = Problem(kf, mf, backend or default_backend(), limits or SolveLimits(), progress,
                 start, user_lam, Steps(), pencil, count_below)
     if isinstance(static_rhs, tuple):
-        rhs = tuple(np.asarray(b, dtype=float)[idx] for b in static_rhs)
+        rhs = tuple(loads_on(b, idx) for b in static_rhs)
     else:
-        rhs = None if static_rhs is None else np.asarray(static_rhs, dtype=float)[idx]
+        rhs = None if static_rhs is None else loads_on(static_rhs, idx)
     with solver_threads(p.backend):
         lam, x, sigma, sturm, static = _verified(p, count, sigma, known_below, rhs)
     lam, x = lam[:count], x[:, :count]

@@ -36,6 +36,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,6 +159,71 @@ def refined_static(K: sp.spmatrix, factor: Factor, sigma: float, lam: np.ndarray
             error = _backward(B - K @ y, norm, y, B)
             break
     return StaticSolution(y, steps, float(change), error, error <= STATIC_BACKWARD, "refined")
+
+
+@dataclass(frozen=True, eq=False)
+class KrylovLoads:
+    """Loads ``B`` whose static solution is wanted together with the next blocks of the
+    sequence ``Y_1 = K^-1 B``, ``Y_(j+1) = K^-1 M Y_j`` (a block Krylov space of
+    ``K^-1 M``), ``depth`` blocks in all, each solved as a static load of its own.
+
+    Given in a modal solve's ``static_rhs`` (:func:`cabdyn.fem.modal.solve_modes`), its
+    solution is one :class:`StaticSolution` with the blocks side by side,
+    ``x = [Y_1 | ... | Y_depth]``; the stiff-cab limit takes its modes from them
+    (:mod:`cabdyn.fem.stiffened`).
+
+    Attributes
+    ----------
+    loads : (n, r) float
+    depth : int
+        Blocks wanted (at least 1: ``K^-1 B`` alone).
+    """
+
+    loads: np.ndarray
+    depth: int = 1
+
+    def __post_init__(self) -> None:
+        if int(self.depth) < 1:
+            raise ValueError(f"KrylovLoads depth: expected at least 1, found {self.depth}")
+
+    def rows(self, idx: np.ndarray) -> KrylovLoads:
+        """The same loads on the unknowns ``idx``."""
+        return KrylovLoads(np.asarray(self.loads, dtype=float)[idx], int(self.depth))
+
+
+#: A load block of a modal solve's ``static_rhs``: an array or :class:`KrylovLoads`.
+Loads = np.ndarray | KrylovLoads
+
+
+def loads_on(block: np.ndarray | KrylovLoads, idx: np.ndarray) -> np.ndarray | KrylovLoads:
+    """A load block (an array or :class:`KrylovLoads`) on the unknowns ``idx``."""
+    if isinstance(block, KrylovLoads):
+        return block.rows(idx)
+    return np.asarray(block, dtype=float)[idx]
+
+
+def static_block(block: np.ndarray | KrylovLoads, M: sp.spmatrix,
+                 solve: Callable[[np.ndarray], StaticSolution | None]
+                 ) -> StaticSolution | None:
+    """The static solution of one load block with ``solve`` (``B -> K^-1 B``).
+
+    An array is solved once; :class:`KrylovLoads` block after block, each with the mass
+    times the one before as its load, and returned side by side (the largest backward
+    error and correction, the steps added up, converged when every block is).  ``None``
+    when ``solve`` answers ``None`` (a singular ``K``).
+    """
+    if not isinstance(block, KrylovLoads):
+        return solve(block)
+    parts, B = [], np.asarray(block.loads, dtype=float)
+    for _ in range(int(block.depth)):
+        part = solve(B)
+        if part is None:
+            return None
+        parts.append(part)
+        B = np.asarray(M @ part.x)
+    return StaticSolution(np.hstack([p.x for p in parts]), sum(p.steps for p in parts),
+                          max(p.change for p in parts), max(p.residual for p in parts),
+                          all(p.converged for p in parts), parts[0].method)
 
 
 def static_direct(K: sp.spmatrix, B: np.ndarray, backend: str | None = None

@@ -21,24 +21,6 @@ from cabdyn.fem.sturm import stiffened_count
 SCALE = 1e3
 
 
-def _mounted_chain(n_nodes: int = 120, seed: int = 0):
-    """A free spring chain of 6-DOF nodes (the structure) on grounded springs at three
-    nodes (the mounts, rank 14 of 720), random lumped masses: ``K_str, K_m, M, dofs``."""
-    rng = np.random.default_rng(seed)
-    lap = sp.diags([-np.ones(n_nodes - 1), np.r_[1.0, 2 * np.ones(n_nodes - 2), 1.0],
-                    -np.ones(n_nodes - 1)], [-1, 0, 1])
-    K_str = sp.kron(lap, sp.diags(rng.uniform(1e5, 1e7, 6)), format="csr")
-    dofs = np.r_[6 * 0 + np.arange(6), 6 * (n_nodes // 2) + np.arange(3),
-                 6 * (n_nodes - 1) + np.arange(5)]
-    a = rng.standard_normal((dofs.size, dofs.size))
-    k = a @ a.T * 1e3 / dofs.size + np.diag(rng.uniform(1e2, 1e3, dofs.size))
-    n = K_str.shape[0]
-    E = sp.csr_matrix((np.ones(dofs.size), (dofs, np.arange(dofs.size))), shape=(n, dofs.size))
-    K_m = sp.csr_matrix(E @ sp.csr_matrix(k) @ E.T)
-    M = sp.diags(rng.uniform(0.5, 2.0, n), format="csr")
-    return K_str, K_m, M, dofs, k
-
-
 def _original(K, M, dofs, count=40):
     """The original solve: modes Sturm-checked below their checkpoint and, from the same
     factor, the flexibility at the mount DOFs (a block of its own)."""
@@ -64,8 +46,8 @@ def _assert_frequencies(res, K_s, M) -> None:
     assert rtol[6:].max() < 1e-9  # the structural modes are held tight
 
 
-def test_count_equals_the_dense_inertia_of_the_stiffened_pencil() -> None:
-    K_str, K_m, M, dofs, k = _mounted_chain()
+def test_count_equals_the_dense_inertia_of_the_stiffened_pencil(mounted_chain) -> None:
+    K_str, K_m, M, dofs, k = mounted_chain()
     res, flex = _original(K_str + K_m, M, dofs)
     count = stiffened_count(SCALE, res.sturm.checkpoint, res.eigenvalues,
                             res.shapes[dofs], flex, k)
@@ -86,10 +68,10 @@ def test_count_equals_the_dense_inertia_of_the_stiffened_pencil() -> None:
     assert count(SCALE * res.sturm.checkpoint) is None
 
 
-def test_static_blocks_are_solved_as_if_alone() -> None:
+def test_static_blocks_are_solved_as_if_alone(mounted_chain) -> None:
     # The mount block beside the response's loads leaves the latter's solution bitwise as
     # it was (its refinement stops on its own columns).
-    K_str, K_m, M, dofs, _ = _mounted_chain(seed=1)
+    K_str, K_m, M, dofs, _ = mounted_chain(seed=1)
     K = K_str + K_m
     B = np.random.default_rng(2).standard_normal((K.shape[0], 3))
     loads = np.zeros((K.shape[0], dofs.size))
@@ -106,8 +88,8 @@ def test_static_blocks_are_solved_as_if_alone() -> None:
 
 
 
-def _stiffened_setup(seed: int):
-    K_str, K_m, M, dofs, k = _mounted_chain(seed=seed)
+def _stiffened_setup(mounted_chain, seed: int):
+    K_str, K_m, M, dofs, k = mounted_chain(seed=seed)
     res, flex = _original(K_str + K_m, M, dofs)
     count = stiffened_count(SCALE, res.sturm.checkpoint, res.eigenvalues,
                             res.shapes[dofs], flex, k)
@@ -115,8 +97,9 @@ def _stiffened_setup(seed: int):
     return K_s, M, count
 
 
-def test_the_stiffened_solve_is_checked_without_a_factorisation(counting_factorisations) -> None:
-    K_s, M, count = _stiffened_setup(seed=3)
+def test_the_stiffened_solve_is_checked_without_a_factorisation(counting_factorisations,
+                                                                mounted_chain) -> None:
+    K_s, M, count = _stiffened_setup(mounted_chain, seed=3)
     taus = counting_factorisations()
     res = solve_modes(K_s, M, 12, count_below=count)
     assert taus == [] and res.sturm.passed
@@ -128,10 +111,11 @@ def test_the_stiffened_solve_is_checked_without_a_factorisation(counting_factori
 
 
 
-def test_a_missed_mode_is_caught_and_repaired(counting_factorisations, lose_lowest) -> None:
+def test_a_missed_mode_is_caught_and_repaired(counting_factorisations, lose_lowest,
+                                              mounted_chain) -> None:
     # The Lanczos run loses its lowest mode: the count (no factorisation) says one more
     # eigenvalue lies below the checkpoint than computed, and a deflated run finds it.
-    K_s, M, count = _stiffened_setup(seed=4)
+    K_s, M, count = _stiffened_setup(mounted_chain, seed=4)
     taus = counting_factorisations()
     made = lose_lowest(cabdyn.fem.shift_invert, cabdyn.fem.modal, calls=1)
     res = solve_modes(K_s, M, 12, count_below=count)
@@ -139,8 +123,8 @@ def test_a_missed_mode_is_caught_and_repaired(counting_factorisations, lose_lowe
     _assert_frequencies(res, K_s, M)
 
 
-def test_a_mode_missed_every_time_is_an_error(lose_lowest) -> None:
-    K_s, M, count = _stiffened_setup(seed=5)
+def test_a_mode_missed_every_time_is_an_error(lose_lowest, mounted_chain) -> None:
+    K_s, M, count = _stiffened_setup(mounted_chain, seed=5)
     lose_lowest(cabdyn.fem.shift_invert, cabdyn.fem.modal, calls=None)
     with pytest.raises(ModelError, match=r"Sturm check failed .* without a factorisation"):
         solve_modes(K_s, M, 12, count_below=count)

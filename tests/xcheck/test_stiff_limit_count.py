@@ -1,11 +1,14 @@
-"""The stiff-cab limit's Sturm count from the first analysis (pipeline.limit_count)."""
+"""The stiff-cab limit from the first analysis: its Sturm count (pipeline.limit_count) and
+its modes from the reduced basis (fem.stiffened), against the stiffened pencil solved."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+import cabdyn.fem.modal
 from cabdyn import pipeline
+from cabdyn.core.zero_modes import mode_scales
 from cabdyn.fem.linalg import inertia
 from cabdyn.fem.modal import _reduced
 from cabdyn.fem.system import stiffened_system
@@ -19,7 +22,8 @@ def cab(request, box_model):
     return pipeline.load_model(pipeline.builtin_fe_model_path())
 
 
-def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, counting_factorisations):
+def test_limit_from_the_reduced_basis_within_its_bounds(cab, counting_factorisations,
+                                                       monkeypatch):
     with_flex = pipeline.analyse(cab, response=True, flexibility=True)
     plain = pipeline.analyse(cab, response=True)
     assert plain.mount_flexibility is None
@@ -41,29 +45,43 @@ def test_limit_counts_without_a_factorisation_and_keeps_its_results(cab, countin
     np.testing.assert_array_equal(s.frequencies_hz, s0.frequencies_hz)
     scale = pipeline.stiff_limit_scale(with_flex)
     taus = counting_factorisations()
+    solves = []
+    real = cabdyn.fem.modal.solve_free
+    monkeypatch.setattr(cabdyn.fem.modal, "solve_free",
+                        lambda *a, **k: (solves.append(1), real(*a, **k))[1])
     limit = pipeline.stiff_limit(with_flex, scale)
-    assert taus == []  # no factorisation of K - tau M for the limit's check
+    # from the reduced basis: neither a counting factorisation nor an eigen-solve
+    assert taus == [] and solves == [] and limit.fe_modes.bounds is not None
     before = pipeline.stiff_limit(plain, scale)
-    assert len(taus) == 1  # the previous path: one counting factorisation
-    # the same solve (shift, factor, Lanczos run): the same modes and the same check
-    np.testing.assert_array_equal(limit.fe_modes.frequencies_hz, before.fe_modes.frequencies_hz)
-    a, b = limit.fe_modes.sturm, before.fe_modes.sturm
-    assert (a.checkpoint, a.below_checkpoint, a.computed_below_checkpoint) == (
-        b.checkpoint, b.below_checkpoint, b.computed_below_checkpoint)
-    assert dump_json(limit.comparison.as_dict()) == dump_json(before.comparison.as_dict())
+    assert len(taus) == 1 and len(solves) == 1  # the path before: a solve and its count
+    assert before.fe_modes.bounds is None
+    # The same mount modes, within the bounds: the eigen-solve's own rounding on this
+    # pencil is at most a few eps times the mode's scale, below the bound's rounding term
+    # (eps times it) by the factor 100 allowed.
+    fe, ref = limit.fe_modes, before.fe_modes
+    m = fe.eigenvalues.size
+    assert m == 6  # the mount modes (the stiffened structure's own are left out)
+    slack = 100 * np.finfo(float).eps * mode_scales(limit.system.K, limit.system.M,
+                                                   ref.shapes[:, :m]) / ref.eigenvalues[:m]
+    assert np.all(np.abs(fe.eigenvalues / ref.eigenvalues[:m] - 1.0) <= fe.bounds + slack)
+    assert [(p.lumped, p.fe) for p in limit.comparison.pairs] == [
+        (p.lumped, p.fe) for p in before.comparison.pairs]
+    np.testing.assert_allclose([p.mac for p in limit.comparison.pairs],
+                               [p.mac for p in before.comparison.pairs], atol=1e-6)
+    assert fe.sturm.passed and fe.sturm.below_checkpoint == m
     # the path before (analyse of the scaled model on the stiffened matrices, mass
-    # properties and lumped modes computed again) gives the same, bitwise
+    # properties and lumped modes computed again) gives what stiff_limit solves, bitwise
     again = pipeline.analyse(cab, stiffness_scale=scale, count=pipeline.LIMIT_MODES,
                              system=stiffened_system(plain.system, scale))
-    np.testing.assert_array_equal(again.fe_modes.frequencies_hz, limit.fe_modes.frequencies_hz)
-    assert dump_json(again.as_dict()) == dump_json(limit.as_dict())  # as results.json has it
-    assert again.fe_labels == limit.fe_labels
+    np.testing.assert_array_equal(again.fe_modes.frequencies_hz, ref.frequencies_hz)
+    assert dump_json(again.as_dict()) == dump_json(before.as_dict())  # as results.json has it
+    assert again.fe_labels == before.fe_labels
     # and the count equals an independent inertia of the stiffened K - tau M, at the
-    # checkpoint and at points in the gaps above the 7th to the 12th mode
+    # limit's checkpoint and at points in the gaps above the 7th to the 12th mode
     K, M, fixed = limit.system.reduced()
     _, _, _, pencil = _reduced(K, M, fixed)
     count = pipeline.limit_count(with_flex, scale)
-    lam = limit.fe_modes.eigenvalues
-    for tau in [a.checkpoint, *(0.5 * (lam[j] + lam[j + 1]) for j in range(6, 11))]:
+    lam = ref.eigenvalues
+    for tau in [fe.sturm.checkpoint, *(0.5 * (lam[j] + lam[j + 1]) for j in range(6, 11))]:
         found = count(tau)
         assert found is not None and found == inertia(pencil.at(tau)).negative
