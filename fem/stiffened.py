@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
+from threadpoolctl import threadpool_limits
 
 from cabdyn.core.zero_modes import mode_scales
 from cabdyn.fem.sturm import GAP_RTOL, SturmCheck
@@ -167,6 +168,18 @@ def stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
         The modes, or ``None`` and why they could not be given (the caller then solves
         the stiffened pencil itself).
     """
+    # The products are thin (n x ~100 by ~100 x 2 r): on one BLAS thread, since with two
+    # on a loaded 2-core machine every call waits for the second one (178 908 DOF at load
+    # 3.3: 11.6 s against 0.56 s).
+    with threadpool_limits(1, user_api="blas"):
+        return _stiffened_modes(scale, K_stiffened, M, lam, Phi, dofs, k, krylov, count,
+                                wanted)
+
+
+def _stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
+                     lam: np.ndarray, Phi: np.ndarray, dofs: np.ndarray, k: np.ndarray,
+                     krylov: np.ndarray, count: Callable[[float], int | None], wanted: int
+                     ) -> tuple[StiffenedModes | None, str]:
     S = float(scale)
     r = len(dofs)
     lam = np.asarray(lam, dtype=float)
