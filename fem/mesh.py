@@ -23,6 +23,7 @@ import numpy as np
 
 from cabdyn.core.errors import ModelError
 from cabdyn.fem.mesh_check import scan_mesh_file
+from cabdyn.fem.mesh_gmsh import read_gmsh22
 
 #: Topological dimension of the meshio cell types cabdyn knows by name.
 CELL_DIM: dict[str, int] = {
@@ -152,15 +153,34 @@ def read_mesh(path: str | Path) -> Mesh:
     ModelError
         The file is missing, cannot be read (meshio's own errors and its
         ``sys.exit`` are caught) or holds no cells.
-    """
-    import meshio
 
+    Notes
+    -----
+    A regular ASCII Gmsh 2.2 file (what cabdyn writes) is read and checked in one
+    pass (:func:`cabdyn.fem.mesh_gmsh.read_gmsh22`); any other file is checked line
+    by line (:mod:`cabdyn.fem.mesh_check`) and then read by meshio, so an error
+    names the file, the section, the line and the element.
+    """
     path = Path(path)
     if not path.is_file():
         what = "is a directory, expected a mesh file" if path.is_dir() else "mesh file not found"
         raise ModelError(f"{path}: {what} (looked for {path.resolve()})")
     if path.stat().st_size == 0:
         raise ModelError(f"{path}: the mesh file is empty (no nodes, no cells)")
+    if path.suffix.lower() == ".msh":
+        once = read_gmsh22(path)
+        if once is not None:
+            raw, node_ids = once
+            return _from_meshio(raw, str(path), node_ids)
+    return _read_checked(path)
+
+
+def _read_checked(path: Path) -> Mesh:
+    """The file's structure checked line by line (:mod:`cabdyn.fem.mesh_check`), then
+    read by meshio: every format meshio reads, and every file :func:`read_gmsh22`
+    declines."""
+    import meshio
+
     node_ids = scan_mesh_file(path)
     chatter = io.StringIO()
     try:

@@ -9,7 +9,9 @@ section, which element or node and what was expected.  They also return the
 file's node numbers in file order (the order of meshio's points), so model files
 may name nodes as the mesh generator shows them.
 
-Binary ``.msh`` files are left to meshio (their structure is checked there).
+Binary ``.msh`` files are left to meshio (their structure is checked there).  A
+regular ASCII Gmsh 2.2 file is read and checked in one pass by
+:mod:`cabdyn.fem.mesh_gmsh` instead; these scans run on every file it declines.
 """
 
 from __future__ import annotations
