@@ -38,6 +38,7 @@ from cabdyn.fem.analysis import (
 from cabdyn.fem.loader import load_fe_model
 from cabdyn.fem.massprops import MassProperties, mass_properties
 from cabdyn.fem.model import FEModel
+from cabdyn.fem.pencil import FreePencil
 from cabdyn.fem.rigid import rigid_body_vectors
 from cabdyn.fem.static import KrylovLoads, Loads
 from cabdyn.fem.stiffened import KRYLOV_DEPTH
@@ -307,12 +308,13 @@ def analyse(
         lumped_ready(lumped_mode_set(model, mass, lmodes))
     R = rigid_body_vectors(system.coords, mass.centroid_m)
     wanted = int(count or max(DEFAULT_FE_MODES, model.modes.count))
-    at_least, known, loads = None, None, None
+    at_least, known, loads, pencil = None, None, None, None
     if response and has_response(model):
         from cabdyn.flexresponse import fe_excitation, static_loads
 
         progress(2, _STEPS, "counting the response's FE modes (Sturm count)")
-        counted = response_modes(model, system)
+        pencil = system.free_pencil()  # made once for the count and the solve
+        counted = response_modes(model, system, pencil)
         at_least, known = counted.modes, (counted.tau, counted.below)
         loads = static_loads(model, system, fe_excitation(model))
     mounts = mount_unit_loads(system) if flexibility and system.grounded else None
@@ -328,7 +330,7 @@ def analyse(
         if need > solved_for:  # one solve for the cross-check and the response
             progress(2, _STEPS, f"FE modes ({need})")
             solved = fe_modes(model, system, need, known_below=known, static_rhs=rhs,
-                              count_below=count_below)
+                              count_below=count_below, pencil=pencil)
             solved_for = need
             if mounts is not None:  # the mounts' block apart: the response's as alone
                 flex = mount_flexibility(mounts[0], mounts[2], solved.static[-1])
@@ -340,6 +342,7 @@ def analyse(
         if count or not _more_modes_needed(comparison, wanted, system.ndof):
             break
         wanted *= 2
+    pencil = None  # not kept past the solves
     progress(3, _STEPS, "cross-check")
     labels = fe_mode_labels(comparison, lumped)
     share = structure_strain_share(structure_stiffness(model, system), fe.shapes,
@@ -361,7 +364,8 @@ def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool
 def fe_modes(model: FEModel, system: FESystem, count: int, *,
              known_below: tuple[float, int] | None = None,
              static_rhs: Loads | tuple[Loads, ...] | None = None,
-             count_below: Callable[[float], int | None] | None = None) -> FEModes:
+             count_below: Callable[[float], int | None] | None = None,
+             pencil: FreePencil | None = None) -> FEModes:
     """FE modes of the cab on its mounts; a floating part or a true zero mode is an error.
 
     The solver's zero-mode criterion is relative to each mode's rounding level
@@ -375,10 +379,10 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
         The assembled matrices of ``model``.
     count : int
         Number of modes (lowest first).
-    known_below, static_rhs, count_below
+    known_below, static_rhs, count_below, pencil
         For the eigen-solve (:func:`cabdyn.fem.analysis.modal_analysis`): a Sturm count
         of the same pencil made already, loads to solve statically with its factor, a
-        count without a factorisation.
+        count without a factorisation, ``system.free_pencil()`` made already.
 
     Returns
     -------
@@ -390,7 +394,7 @@ def fe_modes(model: FEModel, system: FESystem, count: int, *,
         A mechanism: a floating mesh part or a mode below the zero tolerance.
     """
     fe = modal_analysis(model, count, system=system, strict=False, known_below=known_below,
-                        static_rhs=static_rhs, count_below=count_below)
+                        static_rhs=static_rhs, count_below=count_below, pencil=pencil)
     if fe.mechanism is not None and (
         fe.mechanism.extra_modes == 0
         or fe.zero_modes > fe.expected_zero_modes
@@ -608,17 +612,19 @@ class ResponseCount:
     below: int
 
 
-def response_modes(model: FEModel, system: FESystem) -> ResponseCount:
+def response_modes(model: FEModel, system: FESystem,
+                   pencil: FreePencil | None = None) -> ResponseCount:
     """Every FE mode below :data:`RESPONSE_FACTOR` times the top of the excitation's band,
     at least ``cabdyn response``'s 30 and at most :data:`MAX_RESPONSE_MODES`, from a Sturm
     count there (:func:`cabdyn.fem.modal.sturm_count` on the unknowns of the modal
-    analysis, which then checks its solve against the same count)."""
+    analysis, which then checks its solve against the same count; ``pencil``:
+    ``system.free_pencil()``, for the count and that solve)."""
     from cabdyn.fem.modal import sturm_count
     from cabdyn.flexresponse import DEFAULT_MODES, fe_excitation
 
     top = float(fe_excitation(model).frequencies[-1])
-    K, M, fixed = system.reduced()
-    tau, below = sturm_count(K, M, RESPONSE_FACTOR * top, fixed)
+    K, M, fixed = system.reduced(pencil)
+    tau, below = sturm_count(K, M, RESPONSE_FACTOR * top, fixed, pencil=pencil)
     return ResponseCount(int(min(max(below, DEFAULT_MODES), MAX_RESPONSE_MODES)), tau, below)
 
 

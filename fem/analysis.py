@@ -29,6 +29,7 @@ from cabdyn.fem.lanczos import SolveLimits
 from cabdyn.fem.massprops import mass_properties
 from cabdyn.fem.modal import mechanism_report, solve_modes
 from cabdyn.fem.model import FEModel
+from cabdyn.fem.pencil import FreePencil
 from cabdyn.fem.rigid import participation, rigid_body_vectors
 from cabdyn.fem.static import Loads, StaticSolution
 from cabdyn.fem.stiffened import stiffened_modes
@@ -155,6 +156,7 @@ def modal_analysis(
     known_below: tuple[float, int] | None = None,
     static_rhs: Loads | tuple[Loads, ...] | None = None,
     count_below: Callable[[float], int | None] | None = None,
+    pencil: FreePencil | None = None,
 ) -> FEModes:
     """Lowest natural modes of ``model`` with participation and zero-mode checks.
 
@@ -180,6 +182,10 @@ def modal_analysis(
     count_below : callable, optional
         Eigenvalues of the reduced pencil below a point without a factorisation, or
         ``None`` (:func:`cabdyn.fem.modal.solve_modes`).
+    pencil : FreePencil, optional
+        ``system.free_pencil()``, e.g. the one ``known_below`` was counted with: the
+        reduced matrices and their free-DOF problem are not made again.  ``ValueError``
+        for another system's.
 
     Raises
     ------
@@ -198,13 +204,13 @@ def modal_analysis(
     if mechanism is not None and strict:
         raise ModelError(mechanism.message)
     red = system.reduction
-    K_r, M_r, fixed = system.reduced()
+    K_r, M_r, fixed = system.reduced(pencil)
     wanted = max(count, expected + 1)
     settings = model.modes
     res = solve_modes(K_r, M_r, wanted, fixed=fixed, zero_tol_hz=settings.zero_tolerance_hz,
                       limits=SolveLimits(settings.max_iterations, settings.time_limit_s),
                       progress=progress, known_below=known_below, static_rhs=static_rhs,
-                      count_below=count_below)
+                      count_below=count_below, pencil=pencil)
     shapes = np.asarray(red.expand(res.shapes))
     if mechanism is None and res.zero_modes > expected:
         mechanism = _zero_mode_mechanism(model, system, shapes[:, : res.zero_modes], expected)

@@ -64,7 +64,7 @@ from cabdyn.core.zero_modes import mode_scales, zero_mask, zero_threshold
 from cabdyn.fem.lanczos import SolveLimits, Steps, lanczos_modes
 from cabdyn.fem.linalg import default_backend, factorize, solver_threads
 from cabdyn.fem.mechanisms import MechanismReport, mechanism_report
-from cabdyn.fem.pencil import Pencil, nonzero_rows, pattern_groups, principal_submatrix
+from cabdyn.fem.pencil import FreePencil, Pencil, free_pencil
 from cabdyn.fem.shift_invert import (
     Problem,
     Solution,
@@ -83,8 +83,9 @@ from cabdyn.fem.static import (
 )
 from cabdyn.fem.sturm import GAP_RTOL, SturmCheck, checkpoint
 
-__all__ = ["MechanismReport", "ModalResult", "SolveLimits", "StaticSolution", "SturmCheck",
-           "count_modes_below", "default_shift", "mechanism_report", "solve_modes", "sturm_count"]
+__all__ = ["FreePencil", "MechanismReport", "ModalResult", "SolveLimits", "StaticSolution",
+           "SturmCheck", "count_modes_below", "default_shift", "free_pencil", "mechanism_report",
+           "solve_modes", "sturm_count"]
 
 GUARD = 3  # modes computed beyond the wanted ones: room for the Sturm checkpoint
 MAX_DEFLATIONS = 8  # deflated Lanczos runs per shift (each finds one more copy of a cluster)
@@ -131,33 +132,6 @@ class ModalResult:
     static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
 
 
-def _fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
-    mask = np.zeros(n, dtype=bool)
-    if fixed is None:
-        return mask
-    fixed = np.asarray(fixed)
-    if fixed.dtype == bool:
-        if fixed.shape != (n,):
-            raise ValueError(f"fixed mask must have shape ({n},), got {fixed.shape}")
-        return fixed.copy()
-    mask[fixed.astype(np.int64)] = True
-    return mask
-
-
-def _empty_dofs(K: sp.csr_matrix, M: sp.csr_matrix) -> np.ndarray:
-    """DOFs whose rows of K and M are both identically zero (carry no energy)."""
-    return ~(nonzero_rows(K) | nonzero_rows(M))
-
-
-def _canonical(a: sp.spmatrix) -> sp.csr_matrix:
-    """CSR with sorted indices and no duplicates (a copy only when needed)."""
-    a = sp.csr_matrix(a)
-    if not a.has_canonical_format:
-        a = a.copy()
-        a.sum_duplicates()
-    return a
-
-
 def _sign_convention(x: np.ndarray) -> np.ndarray:
     """Sign per column that makes its largest-magnitude entry positive.
 
@@ -179,14 +153,19 @@ def _sign_convention(x: np.ndarray) -> np.ndarray:
 def _reduced(K: sp.spmatrix, M: sp.spmatrix, fixed: np.ndarray | None
              ) -> tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix, Pencil]:
     """The DOFs the solver keeps (neither ``fixed`` nor empty), ``K`` and ``M`` on them
-    and their pencil (with the node groups of its fill-reducing ordering)."""
-    K = _canonical(K)
-    M = _canonical(M)
-    free = ~(_fixed_mask(fixed, K.shape[0]) | _empty_dofs(K, M))
-    # assembled matrices store exact zeros (M ~6x its nonzeros on shells): dropped here
-    kf = principal_submatrix(K, free)
-    mf = principal_submatrix(M, free)
-    return free, kf, mf, Pencil(kf, mf, pattern_groups(K, M)[free])
+    and their pencil (:func:`cabdyn.fem.pencil.free_pencil`)."""
+    made = free_pencil(K, M, fixed)
+    return made.free, made.kf, made.mf, made.pencil
+
+
+def _prepared(K: sp.spmatrix, M: sp.spmatrix, fixed: np.ndarray | None,
+              pencil: FreePencil | None) -> FreePencil:
+    """``pencil`` when it was made of ``K``, ``M`` and ``fixed`` (else ``ValueError``);
+    made now when ``None``."""
+    if pencil is None:
+        return free_pencil(K, M, fixed)
+    pencil.check(K, M, fixed)
+    return pencil
 
 
 def _sorted(lam: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -334,6 +313,7 @@ def solve_modes(
     known_below: tuple[float, int] | None = None,
     static_rhs: Loads | tuple[Loads, ...] | None = None,
     count_below: Callable[[float], int | None] | None = None,
+    pencil: FreePencil | None = None,
 ) -> ModalResult:
     """Lowest ``count`` natural modes of ``K phi = omega^2 M phi``, Sturm-checked.
 
@@ -381,6 +361,10 @@ def solve_modes(
         factorisation (e.g. :class:`cabdyn.fem.sturm.StiffenedCount`), or ``None`` when it
         cannot tell.  The solve's own Sturm checkpoint asks it first and factorises
         ``K - tau M`` only when it answers ``None``.
+    pencil : FreePencil, optional
+        The free-DOF problem of these ``K``, ``M`` and ``fixed``
+        (:func:`cabdyn.fem.pencil.free_pencil`), e.g. the one a :func:`sturm_count` used:
+        not made again.  ``ValueError`` when it was made of other matrices.
 
     Returns
     -------
@@ -401,15 +385,16 @@ def solve_modes(
     """
     start = time.monotonic()
     n = K.shape[0]
-    free, kf, mf, pencil = _reduced(K, M, fixed)
-    idx = np.flatnonzero(free)
+    made = _prepared(K, M, fixed, pencil)
+    kf, mf = made.kf, made.mf
+    idx = np.flatnonzero(made.free)
     count = min(int(count), idx.size)
     if count <= 0:
         return ModalResult(np.zeros(0), np.zeros(0), np.zeros((n, 0)), 0, float(sigma or 0.0),
                            0.0, np.zeros(0))
     user_lam = 0.0 if zero_tol_hz is None else float((2 * np.pi * zero_tol_hz) ** 2)
     p = Problem(kf, mf, backend or default_backend(), limits or SolveLimits(), progress,
-                start, user_lam, Steps(), pencil, count_below)
+                start, user_lam, Steps(), made.pencil, count_below)
     if isinstance(static_rhs, tuple):
         rhs = tuple(loads_on(b, idx) for b in static_rhs)
     else:
@@ -483,15 +468,20 @@ def sturm_count(
     fixed: np.ndarray | None = None,
     *,
     backend: str | None = None,
+    pencil: FreePencil | None = None,
 ) -> tuple[float, int]:
     """``(tau, below)``: the eigenvalues below ``tau`` [rad^2/s^2] by the inertia of
     ``K - tau M``, ``tau = (2 pi frequency_hz)^2`` or a point 1e-6 beside it
     (:func:`count_modes_below`, which raises the same errors); a
-    :func:`solve_modes` of the same matrices takes it as ``known_below``."""
-    _, kf, mf, pencil = _reduced(K, M, fixed)
+    :func:`solve_modes` of the same matrices takes it as ``known_below``.
+
+    ``pencil`` (:func:`cabdyn.fem.pencil.free_pencil` of ``K``, ``M``, ``fixed``) is used
+    instead of making the free-DOF problem again; given to that solve as well, the two
+    make it once."""
+    made = _prepared(K, M, fixed, pencil)
     tau = float((2 * np.pi * frequency_hz) ** 2)
-    p = Problem(kf, mf, backend or default_backend(), SolveLimits(), None, time.monotonic(),
-                0.0, Steps(), pencil)
+    p = Problem(made.kf, made.mf, backend or default_backend(), SolveLimits(), None,
+                time.monotonic(), 0.0, Steps(), made.pencil)
     with solver_threads(p.backend):
         for t in (tau, tau * (1 - 1e-6), tau * (1 + 1e-6)):
             below = eigenvalues_below(p, t)

@@ -18,11 +18,17 @@ the same stored pattern) split by the connected components of the free-DOF graph
 (a flat plate's membrane and bending DOFs are uncoupled); a :class:`Pencil` given
 those groups offers the quotient graph on them, on which the fill-reducing ordering
 is computed (:mod:`cabdyn.fem.pardiso`) at a fraction of the cost on the DOF graph.
+
+:func:`free_pencil` makes the whole free-DOF problem of an eigen-solve (the unknowns
+kept, ``K`` and ``M`` on them, their :class:`Pencil`) as a :class:`FreePencil` that a
+Sturm count and the solve after it can share (:func:`cabdyn.fem.modal.sturm_count`,
+:func:`cabdyn.fem.modal.solve_modes`): at 979 152 unknowns it takes a few seconds.
 """
 
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -231,3 +237,94 @@ class Shifted:
     def tocsr(self) -> sp.csr_matrix:
         """The full matrix."""
         return sp.csr_matrix(self.pencil.K - self.shift * self.pencil.M)
+
+
+@dataclass(frozen=True, eq=False)
+class FreePencil:
+    """The free-DOF problem of an eigen-solve of ``K``, ``M`` with ``fixed`` DOFs.
+
+    Attributes
+    ----------
+    K, M : (n, n) sparse
+        The matrices it is made of (:func:`free_pencil`'s arguments, kept to check that a
+        solve given this pencil solves them).
+    fixed : (n,) bool or (m,) int or None
+        The fixed DOFs it was made with, as given.
+    free : (n,) bool
+        The unknowns kept: neither fixed nor empty (no stored nonzero in ``K`` or ``M``).
+    kf, mf : (f, f) csr_matrix
+        ``K`` and ``M`` on the kept unknowns, stored zeros dropped.
+    pencil : Pencil
+        ``kf - s mf``, with the node groups of its fill-reducing ordering; its pattern is
+        built by the first factorisation and kept for the next.
+    source : object or None
+        What ``K`` and ``M`` are the matrices of (a caller's check that the pencil is of
+        the system it solves; :func:`cabdyn.fem.analysis.modal_analysis`).
+    """
+
+    K: sp.spmatrix
+    M: sp.spmatrix
+    fixed: np.ndarray | None
+    free: np.ndarray
+    kf: sp.csr_matrix
+    mf: sp.csr_matrix
+    pencil: Pencil
+    source: object = None
+
+    def check(self, K: sp.spmatrix, M: sp.spmatrix, fixed: np.ndarray | None) -> None:
+        """Raise ``ValueError`` unless the pencil was made of these very matrices and DOFs."""
+        n = K.shape[0]
+        if not (K is self.K and M is self.M and (
+                fixed is self.fixed
+                or np.array_equal(fixed_mask(fixed, n), fixed_mask(self.fixed, n)))):
+            raise ValueError("pencil: made of other matrices or fixed DOFs than those solved "
+                             "(expected free_pencil(K, M, fixed) of these)")
+
+
+def fixed_mask(fixed: np.ndarray | None, n: int) -> np.ndarray:
+    """``fixed`` (a ``(n,)`` bool mask, DOF indices or ``None``) as a new ``(n,)`` bool mask."""
+    mask = np.zeros(n, dtype=bool)
+    if fixed is None:
+        return mask
+    fixed = np.asarray(fixed)
+    if fixed.dtype == bool:
+        if fixed.shape != (n,):
+            raise ValueError(f"fixed mask must have shape ({n},), got {fixed.shape}")
+        return fixed.copy()
+    mask[fixed.astype(np.int64)] = True
+    return mask
+
+
+def canonical(a: sp.spmatrix) -> sp.csr_matrix:
+    """CSR with sorted indices and no duplicates (a copy only when needed)."""
+    a = sp.csr_matrix(a)
+    if not a.has_canonical_format:
+        a = a.copy()
+        a.sum_duplicates()
+    return a
+
+
+def free_pencil(K: sp.spmatrix, M: sp.spmatrix, fixed: np.ndarray | None = None, *,
+                source: object = None) -> FreePencil:
+    """The unknowns an eigen-solve keeps (neither ``fixed`` nor empty), ``K`` and ``M`` on
+    them and their pencil.
+
+    Parameters
+    ----------
+    K, M : (n, n) sparse, symmetric
+    fixed : (n,) bool or (m,) int, optional
+    source : object, optional
+        Kept as :attr:`FreePencil.source`.
+
+    Returns
+    -------
+    FreePencil
+    """
+    Kc, Mc = canonical(K), canonical(M)
+    empty = ~(nonzero_rows(Kc) | nonzero_rows(Mc))  # no stored nonzero: no energy
+    free = ~(fixed_mask(fixed, Kc.shape[0]) | empty)
+    # assembled matrices store exact zeros (M ~6x its nonzeros on shells): dropped here
+    kf = principal_submatrix(Kc, free)
+    mf = principal_submatrix(Mc, free)
+    return FreePencil(K, M, fixed, free, kf, mf, Pencil(kf, mf, pattern_groups(Kc, Mc)[free]),
+                      source)

@@ -25,6 +25,7 @@ from cabdyn.fem.dofs import NDOF_PER_NODE, element_dofs
 from cabdyn.fem.elements.point_mass import point_mass_matrices
 from cabdyn.fem.elements.spring import grounded_spring_matrices, spring_matrices
 from cabdyn.fem.model import BeamProperty, FEModel, PointMass, ShellProperty
+from cabdyn.fem.pencil import FreePencil, free_pencil
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,10 +94,31 @@ class FESystem:
         mask[self.reduction.kept[self.reduction.fixed]] = True
         return mask
 
-    def reduced(self) -> tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray]:
-        """``T^T K T``, ``T^T M T`` and the fixed mask of the reduced unknowns."""
+    def reduced(self, pencil: FreePencil | None = None
+                ) -> tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray]:
+        """``T^T K T``, ``T^T M T`` and the fixed mask of the reduced unknowns.
+
+        With ``pencil`` (:meth:`free_pencil` of this system) the matrices it was made of,
+        not reduced again; ``ValueError`` for a pencil of another system (a stiffened
+        copy's, say).
+        """
+        if pencil is not None:
+            if pencil.source is not self:
+                raise ValueError("pencil: made of another system's matrices (expected "
+                                 "this system's free_pencil())")
+            return pencil.K, pencil.M, pencil.fixed
         r = self.reduction
         return r.reduce(self.K), r.reduce(self.M), r.fixed
+
+    def free_pencil(self) -> FreePencil:
+        """The eigen-solve's free-DOF problem of :meth:`reduced` (made anew at each call).
+
+        Given to a Sturm count and the eigen-solve after it
+        (:func:`cabdyn.fem.modal.sturm_count`, :func:`cabdyn.fem.analysis.modal_analysis`),
+        the reduced matrices, their free-DOF submatrices and their pencil are made once
+        for both; it lives as long as the caller keeps it.
+        """
+        return free_pencil(*self.reduced(), source=self)
 
 
 #: Assemblers kept for re-use (parametric studies rebuild the same mesh).  One model
