@@ -22,7 +22,7 @@ is computed (:mod:`cabdyn.fem.pardiso`) at a fraction of the cost on the DOF gra
 :func:`free_pencil` makes the whole free-DOF problem of an eigen-solve (the unknowns
 kept, ``K`` and ``M`` on them, their :class:`Pencil`) as a :class:`FreePencil` that a
 Sturm count and the solve after it can share (:func:`cabdyn.fem.modal.sturm_count`,
-:func:`cabdyn.fem.modal.solve_modes`): at 979 152 unknowns it takes a few seconds.
+:func:`cabdyn.fem.modal.solve_modes`) instead of making it twice.
 """
 
 from __future__ import annotations
