@@ -391,9 +391,9 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
     top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
     if top is not None and not 0 < top < modes.frequencies_hz.size:
         top = check_hz = None  # no mode above the top (or none below): nothing to compare
-    fe = modal_superposition(fs, exc.frequencies, modes.shapes[fs.dofs], modes.eigenvalues,
+    fe = modal_superposition(fs, exc.frequencies, modes.shapes, modes.eigenvalues,
                              modes.frequencies_hz, residual=residual, damping=damping,
-                             static=static, truncate=top)
+                             static=static, truncate=top, shape_rows=fs.dofs)
     return compare_responses(model, lumped.replace(excitation=exc), exc, fe, check_hz)
 
 

@@ -145,11 +145,18 @@ def free_system(system: FESystem, Kp: sp.spmatrix, Cp: sp.spmatrix, Hp: sp.spmat
     K, M = red.reduce(system.K), red.reduce(system.M)
     C, H = red.reduce(system.C), red.reduce(system.H)
     T = sp.identity(system.ndof, format="csr") if red.identity else red.T
-    empty = (abs(K).sum(axis=1).A1 == 0) & (abs(M).sum(axis=1).A1 == 0)
+    empty = ~(_rows_with_entries(K) | _rows_with_entries(M))
     free = np.flatnonzero(~(red.fixed | empty))
+    every = free.size == K.shape[0]
 
     def sub(A: sp.spmatrix) -> sp.csr_matrix:
-        A = sp.csr_matrix(A)[free][:, free]
+        A = sp.csr_matrix(A)
+        if every and A.has_canonical_format and np.all(A.data != 0):
+            # what the copy below would give, entry for entry: no copy of a mesh-size
+            # matrix (K and M: 0.07 s and 230 MB at 178 908 DOF); shares the arrays of
+            # ``system``'s, which nothing here writes to
+            return A
+        A = A[free][:, free]
         A.eliminate_zeros()
         return A
 
@@ -277,14 +284,18 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
                         eigenvalues: np.ndarray, frequencies_hz: np.ndarray | None = None, *,
                         residual: bool = True, damping: str = "coupled",
                         static: np.ndarray | None = None,
-                        truncate: int | None = None) -> BaseResponse:
+                        truncate: int | None = None,
+                        shape_rows: np.ndarray | None = None) -> BaseResponse:
     """``H(w)`` by superposition of given modes (module docstring), no eigen-solve.
+
+    The modes enter only through their rows at the unknowns the inputs, the damping and
+    the outputs touch (a few dozen): no product or copy of the ``(n, k)`` shapes.
 
     Parameters
     ----------
     fs : FreeSystem
     frequencies : (n_f,) float [Hz]
-    shapes : (n, k) float
+    shapes : (n, k) float, or (N, k) with ``shape_rows``
         Undamped modes on the free unknowns of ``fs``, mass-normalised
         (``shapes.T @ fs.M @ shapes = I``): the lowest ``k`` for the residual correction
         to be the static part of the others.
@@ -306,6 +317,10 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
         Also superpose the lowest ``truncate`` modes alone (with their own residual
         correction) into ``truncated``: the same projections, a second set of small
         solves.
+    shape_rows : (n,) int, optional
+        The row of ``shapes`` of each free unknown of ``fs`` (``fs.dofs`` for modes on the
+        full DOF numbering, as :class:`cabdyn.fem.analysis.FEModes` has them), instead of
+        ``shapes`` on the free unknowns: ``shapes[shape_rows]`` without making it.
 
     Returns
     -------
@@ -319,44 +334,59 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
     if damping not in DAMPING:
         raise ValueError(f"damping must be one of {DAMPING}, found {damping!r}")
     f = np.asarray(frequencies, dtype=float)
-    phi, lam = np.asarray(shapes), np.asarray(eigenvalues, dtype=float)
-    if phi.shape != (fs.K.shape[0], lam.size):
-        raise ValueError(f"shapes must be ({fs.K.shape[0]}, {lam.size}) on the free unknowns, "
-                         f"found {phi.shape}")
+    shapes, lam = np.asarray(shapes), np.asarray(eigenvalues, dtype=float)
+    n = fs.K.shape[0]
+    if shape_rows is None:
+        if shapes.shape != (n, lam.size):
+            raise ValueError(f"shapes must be ({n}, {lam.size}) on the free unknowns, "
+                             f"found {shapes.shape}")
+    else:
+        shape_rows = np.asarray(shape_rows)
+        if shape_rows.shape != (n,) or shapes.ndim != 2 or shapes.shape[1] != lam.size:
+            raise ValueError(f"shape_rows must be ({n},) and shapes (N, {lam.size}), found "
+                             f"{shape_rows.shape} and {shapes.shape}")
     if lam.size and not lam.min() > 0.0:
         raise ModelError(f"a mode of eigenvalue {lam.min():.3g} rad^2/s^2 in the superposition: "
                          "base excitation needs a cab restrained by its mounts")
     if frequencies_hz is None:
         frequencies_hz = np.sqrt(lam) / (2.0 * np.pi)
-    Cm, Hm = _projected(fs.C, phi), _projected(fs.H, phi)
+    rows = _touched(fs)
+    phi = shapes[rows if shape_rows is None else shape_rows[rows]]             # (r, k)
+
+    def on_rows(A: sp.spmatrix) -> sp.csr_matrix:
+        return sp.csr_matrix(A)[rows][:, rows]
+
+    Cm, Hm = _projected(on_rows(fs.C), phi), _projected(on_rows(fs.H), phi)
     if damping == "modal":
         Cm, Hm = np.diag(np.diag(Cm)), np.diag(np.diag(Hm))
     w = 2.0 * np.pi * f[:, None, None]
-    phiKp, phiCp, phiHp = phi.T @ fs.Kp, phi.T @ fs.Cp, phi.T @ fs.Hp
-    Pphi = np.asarray(fs.P @ phi)
+    phiKp, phiCp, phiHp = phi.T @ fs.Kp[rows], phi.T @ fs.Cp[rows], phi.T @ fs.Hp[rows]
+    Pphi = np.asarray(sp.csr_matrix(fs.P)[:, rows] @ phi)
     notes: tuple[str, ...] = ()
     if residual:
         PKinvB, notes = _static_part(fs, static)
         phiB = np.hstack([phiKp, phiCp, phiHp])
+    Z = _dynamic_stiffness(lam, Cm, Hm, w)                                     # (n_f, k, k)
+    B = phiKp + 1j * (w * phiCp + phiHp)                                       # (n_f, k, m)
 
     def superpose(k: int) -> np.ndarray:
-        Z = np.diag(lam[:k]) - w**2 * np.eye(k) + 1j * (w * Cm[:k, :k] + Hm[:k, :k])
-        B = phiKp[:k] + 1j * (w * phiCp[:k] + phiHp[:k])
-        with threadpool_limits(1, user_api="blas"):
-            # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
-            # busy machine its hand-offs between the n_f LAPACK calls cost more than the
-            # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
-            # other processes busy; 14 s of a 512 k DOF run's response)
-            out = Pphi[:, :k] @ np.linalg.solve(Z, B)
+        # the lowest k modes alone: the leading blocks of Z and B are their own
+        out = Pphi[:, :k] @ np.linalg.solve(Z[:, :k, :k], B[:, :k])
         if residual:
             Rk, Rc, Rh = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
             out += Rk + 1j * (w * Rc + Rh)
         return out
 
-    out = superpose(lam.size)
     k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
+    with threadpool_limits(1, user_api="blas"):
+        # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
+        # busy machine its hand-offs between the n_f LAPACK calls cost more than the
+        # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
+        # other processes busy; 14 s of a 512 k DOF run's response)
+        out = superpose(lam.size)
+        truncated = superpose(k_t) if k_t else None
     return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
-                        residual, damping, notes, k_t, superpose(k_t) if k_t else None)
+                        residual, damping, notes, k_t, truncated)
 
 
 #: Largest normwise backward error (:func:`cabdyn.fem.static.backward_error`) of a given
@@ -393,6 +423,49 @@ def _static_part(fs: FreeSystem, static: np.ndarray | None
         raise ModelError("the stiffness matrix on the mounts is singular: the residual "
                          "correction needs a cab restrained by its mounts") from exc
     return np.asarray(fs.P @ solve(B)), notes
+
+
+def _rows_with_entries(A: sp.spmatrix) -> np.ndarray:
+    """``(n,)`` bool: the rows of ``A`` (duplicates summed) with an entry that is not zero
+    (a NaN counts), those whose absolute sum is not zero, without a copy of a canonical
+    ``A`` (an assembled matrix) and without changing one that is not."""
+    A = sp.csr_matrix(A)
+    if not A.has_canonical_format:
+        A = A.copy()
+        A.sum_duplicates()
+    found = np.zeros(A.shape[0], dtype=bool)
+    rows = np.flatnonzero(np.diff(A.indptr))
+    if rows.size:
+        found[rows] = np.logical_or.reduceat(A.data != 0, A.indptr[rows])
+    return found
+
+
+def _touched(fs: FreeSystem) -> np.ndarray:
+    """The free unknowns of ``fs`` at which the superposition reads the modes, sorted: the
+    rows of the inputs ``Kp, Cp, Hp`` that are not zero, the rows and columns of ``C`` and
+    ``H`` with entries and the columns of ``P`` with entries. Every product of the modes
+    with these matrices sums over them alone (the other terms are zeros)."""
+    inputs = (fs.Kp != 0).any(axis=1) | (fs.Cp != 0).any(axis=1) | (fs.Hp != 0).any(axis=1)
+    parts = [np.flatnonzero(inputs)]
+    for A in (fs.C, fs.H):
+        A = sp.csr_matrix(A)
+        parts += [np.flatnonzero(np.diff(A.indptr)), A.indices]
+    parts.append(sp.csr_matrix(fs.P).indices)
+    return np.unique(np.concatenate(parts).astype(np.intp, copy=False))
+
+
+def _dynamic_stiffness(lam: np.ndarray, Cm: np.ndarray, Hm: np.ndarray, w: np.ndarray
+                       ) -> np.ndarray:
+    """``diag(lam) - w^2 I + j (w Cm + Hm)`` at every ``w`` ((n_f, 1, 1)): (n_f, k, k)
+    complex, filled in place (the same numbers as the expression, without its five
+    temporaries of that size)."""
+    k = lam.size
+    Z = np.zeros((w.shape[0], k, k), dtype=complex)
+    np.multiply(w, Cm, out=Z.imag)
+    Z.imag += Hm
+    d = np.arange(k)
+    Z.real[:, d, d] = lam - w[:, :, 0] ** 2
+    return Z
 
 
 def _projected(A: sp.spmatrix, phi: np.ndarray) -> np.ndarray:

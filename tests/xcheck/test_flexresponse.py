@@ -488,6 +488,174 @@ def test_modal_damping_is_projected_on_the_damped_dofs_only():
     assert _projected(sp.csr_matrix((n, n)), phi).shape == (k, k)
 
 
+def _sparse_free_system(rng, n=80, m=2, n_out=6):
+    """A FreeSystem whose inputs, damping and outputs touch a few of its ``n`` unknowns,
+    as the mounts and points of a cab do, and a stiffness with every unknown coupled."""
+    import scipy.sparse as sp
+
+    from cabdyn.fem.response import FreeSystem
+
+    A = rng.normal(size=(n, n))
+    K = A @ A.T + n * np.eye(n)                  # SPD, full: K^-1 B reaches every unknown
+    M = np.diag(rng.uniform(0.5, 2.0, n))
+    few = rng.choice(n, 6, replace=False)
+    C = np.zeros((n, n))
+    block = rng.normal(size=(6, 6))
+    C[np.ix_(few, few)] = block @ block.T
+    H = np.zeros((n, n))
+    H[few[0], few[0]] = 0.3 * K[few[0], few[0]]
+    inputs = []
+    for scale in (1.0, 0.01, 0.05):
+        B = np.zeros((n, m))
+        B[rng.choice(n, 3, replace=False)] = scale * rng.normal(size=(3, m))
+        inputs.append(B)
+    P = np.zeros((n_out, n))
+    P[:, rng.choice(n, 4, replace=False)] = rng.normal(size=(n_out, 4))
+    fs = FreeSystem(sp.csr_matrix(K), sp.csr_matrix(M), sp.csr_matrix(C), sp.csr_matrix(H),
+                    *inputs, sp.csr_matrix(P), np.arange(n))
+    return fs, K, M, C, H, inputs, P
+
+
+@pytest.mark.parametrize("damping", ["coupled", "modal"])
+def test_modal_superposition_on_the_touched_rows_equals_the_dense_sum(damping):
+    # The superposition reads the modes only at the unknowns its inputs, damping and
+    # outputs touch (fem.response._touched). Reference: every product taken in full with
+    # dense matrices, per frequency, K^-1 by a dense solve. Both are sums of the same
+    # terms (the rows left out hold zeros) solved by the same LU of k x k systems whose
+    # condition is at most ~1e3 on this grid: 1e-12 relative leaves room over rounding.
+    import scipy.linalg
+
+    from cabdyn.fem.response import _touched, modal_superposition
+
+    rng = np.random.default_rng(11)
+    fs, K, M, C, H, (Kp, Cp, Hp), P = _sparse_free_system(rng)
+    assert _touched(fs).size < K.shape[0] // 4
+    lam_all, vec = scipy.linalg.eigh(K, M)
+    k = 12
+    phi, lam = vec[:, :k], lam_all[:k]
+    f = np.linspace(0.1, 1.2, 23) * np.sqrt(lam[-1]) / (2 * np.pi)
+    got = modal_superposition(fs, f, phi, lam, damping=damping)
+    Cm, Hm = phi.T @ C @ phi, phi.T @ H @ phi
+    if damping == "modal":
+        Cm, Hm = np.diag(np.diag(Cm)), np.diag(np.diag(Hm))
+    Kinv = np.linalg.inv(K)
+    flex = Kinv - phi @ np.diag(1 / lam) @ phi.T
+    ref = np.empty_like(got.transmissibility)
+    for i, w in enumerate(2 * np.pi * f):
+        rhs = Kp + 1j * (w * Cp + Hp)
+        Z = np.diag(lam) - w**2 * np.eye(k) + 1j * (w * Cm + Hm)
+        ref[i] = P @ phi @ np.linalg.solve(Z, phi.T @ rhs) + P @ flex @ rhs
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose(got.transmissibility, ref, rtol=1e-12, atol=1e-12 * scale)
+
+
+def test_modes_on_another_numbering_are_read_through_shape_rows():
+    # shape_rows gives the row of each free unknown in the shapes (FEModes has them on the
+    # full numbering): the same numbers as the shapes on the free unknowns, so the same
+    # result to the bit; the truncated superposition is that of the lowest modes alone
+    # (the leading blocks of the same projections; 1e-13: the projections onto all k modes
+    # and onto k_t of them may round apart in the last bit).
+    import scipy.linalg
+
+    from cabdyn.fem.response import modal_superposition
+
+    rng = np.random.default_rng(12)
+    fs, K, M, *_ = _sparse_free_system(rng)
+    n = K.shape[0]
+    lam_all, vec = scipy.linalg.eigh(K, M)
+    k, k_t = 10, 6
+    phi, lam = vec[:, :k], lam_all[:k]
+    full = rng.normal(size=(3 * n, k))         # a larger numbering; free unknown i at rows[i]
+    rows = rng.choice(3 * n, n, replace=False)
+    full[rows] = phi
+    f = np.linspace(0.2, 1.1, 17) * np.sqrt(lam[-1]) / (2 * np.pi)
+    plain = modal_superposition(fs, f, phi, lam, truncate=k_t)
+    read = modal_superposition(fs, f, full, lam, truncate=k_t, shape_rows=rows)
+    np.testing.assert_array_equal(read.transmissibility, plain.transmissibility)
+    np.testing.assert_array_equal(read.truncated, plain.truncated)
+    alone = modal_superposition(fs, f, phi[:, :k_t], lam[:k_t])
+    np.testing.assert_allclose(plain.truncated, alone.transmissibility, rtol=1e-13,
+                               atol=1e-13 * np.abs(alone.transmissibility).max())
+    with pytest.raises(ValueError, match="shape_rows"):
+        modal_superposition(fs, f, full, lam, shape_rows=rows[:-1])
+
+
+def test_dynamic_stiffness_in_place_is_the_expression():
+    # The n_f x k x k matrices filled in place hold the numbers of the plain expression.
+    from cabdyn.fem.response import _dynamic_stiffness
+
+    rng = np.random.default_rng(13)
+    k = 9
+    lam = np.sort(rng.uniform(1.0, 100.0, k))
+    Cm, Hm = rng.normal(size=(k, k)), rng.normal(size=(k, k))
+    w = np.linspace(0.0, 12.0, 7)[:, None, None]
+    expected = np.diag(lam) - w**2 * np.eye(k) + 1j * (w * Cm + Hm)
+    np.testing.assert_array_equal(_dynamic_stiffness(lam, Cm, Hm, w), expected)
+
+
+def test_rows_with_entries_are_those_of_nonzero_absolute_sum():
+    # Reference: the absolute row sums the free unknowns were found by before (scipy sums
+    # duplicates first); stored zeros, a NaN, empty rows (also the last ones) and a row of
+    # +x, -x duplicates, which cancel.
+    import scipy.sparse as sp
+
+    from cabdyn.fem.response import _rows_with_entries
+
+    # rows: 0 one entry; 1 two stored zeros; 2 empty; 3 NaN; 4 +2, -2 at one column; 5 one
+    # entry; 6, 7 empty
+    A = sp.csr_matrix((np.array([1.0, 0.0, 0.0, np.nan, 2.0, -2.0, 3.0]),
+                       np.array([0, 1, 2, 3, 4, 4, 0]), np.array([0, 1, 3, 3, 4, 6, 7, 7, 7])),
+                      shape=(8, 8))
+    data = A.data.copy()
+    got = _rows_with_entries(A)
+    np.testing.assert_array_equal(A.data, data)          # the duplicates summed in a copy
+    expected = np.asarray(abs(A.copy()).sum(axis=1)).ravel() != 0
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(expected, [1, 0, 0, 1, 0, 1, 0, 0])
+    B = A.copy()
+    B.sum_duplicates()
+    np.testing.assert_array_equal(_rows_with_entries(B), expected)
+    assert not _rows_with_entries(sp.csr_matrix((3, 3))).any()
+
+
+def test_free_system_shares_a_canonical_matrix_and_copies_one_with_zeros(box):
+    # With every unknown free the subset is the matrix itself: shared when it has nothing
+    # the copy would change (canonical, no stored zero), else copied without its zeros.
+    # Reference: the copy T^T A T [free][:, free] the free system always made.
+    from dataclasses import replace
+
+    import scipy.sparse as sp
+
+    from cabdyn.fem.response import free_system
+
+    system = build_system(box)
+    exc = fe_excitation(box)
+    pairs = [(i.mount, i.direction) for i in exc.inputs]
+    Kp, Cp, Hp = base_input_matrices(box, pairs)
+    P = point_output_matrix(box.coords, box.point_attachments)
+    red = system.reduction
+    assert red.identity and not red.fixed.any()
+
+    def expected(A):
+        A = sp.csr_matrix(red.reduce(A))[fs.dofs][:, fs.dofs]
+        A.eliminate_zeros()
+        return A
+
+    fs = free_system(system, Kp, Cp, Hp, P)
+    assert fs.dofs.size == system.ndof
+    assert np.shares_memory(fs.K.data, system.K.data)
+    for got, A in ((fs.K, system.K), (fs.M, system.M), (fs.C, system.C), (fs.H, system.H)):
+        ref = expected(A)
+        np.testing.assert_array_equal(got.indptr, ref.indptr)
+        np.testing.assert_array_equal(got.indices, ref.indices)
+        np.testing.assert_array_equal(got.data, ref.data)
+    K0 = system.K.copy()
+    K0.data[K0.indptr[5]] = 0.0                # a stored zero: the copy drops it
+    zeroed = free_system(replace(system, K=K0), Kp, Cp, Hp, P)
+    assert not np.shares_memory(zeroed.K.data, K0.data)
+    assert zeroed.K.nnz == K0.nnz - 1 and (zeroed.K != K0).nnz == 0
+
+
 def test_residual_correction_from_the_eigen_solve_factor_equals_a_factor_of_k_on_the_br400():
     # The shipped cab: K^-1 B refined with the run's factor of K - sigma M (and its 63
     # Lanczos modes) against the factorisation of K the residual correction made before.
