@@ -49,7 +49,10 @@ CAB_PHASES = {
     "eigen-solve with Sturm counts": ("counting the response's FE modes (Sturm count)",
                                       "FE modes"),
     "stiff-cab limit": ("stiff-cab limit",),
-    "response at the points": ("response at the points (FE and lumped)",),
+    # the cross-check charts were drawn inside the response's step until they had a label
+    # of their own: summed with it, records before and after compare
+    "response at the points and the charts": ("response at the points (FE and lumped)",
+                                              "cross-check charts"),
     "rendering (waiting for the worker)": ("rendering mode shapes", "rendering modes"),
 }
 

@@ -222,6 +222,7 @@ def write_files(result: CrossCheck, stage: Path, *, thesis: bool = False, gif: b
         data["response"] = response_summary(response)
         response_charts = response_figures(response, stage)
     (stage / "results.json").write_text(dump_json(data) + "\n")
+    progress(3, STEPS, "cross-check charts")
     c = result.comparison
     reference = report.thesis_reference(result) if thesis else None
     charts = plots.cross_check_charts(c, stage, lumped_labels=result.lumped_modes.dominant,

@@ -268,7 +268,15 @@ def test_run_reports_the_response_at_the_points(tmp_path):
 
     path = excited_box(tmp_path / "model")
     out = tmp_path / "run"
-    pipeline.run(path, out, limit_scale=None, workers=0)
+    labels = []
+    pipeline.run(path, out, limit_scale=None, workers=0,
+                 progress=lambda done, total, label: labels.append(label))
+    # the response's step ends with its files (results.json, the point figures): the
+    # cross-check charts drawn after them are a step of their own
+    steps = [s for s in ("response at the points (FE and lumped)", "cross-check charts",
+                         "ParaView files") if s in labels]
+    assert [labels.index(s) for s in steps] == sorted(labels.index(s) for s in steps)
+    assert len(steps) == 3
     data = json.loads((out / "results.json").read_text())["response"]
     ref = fe_response(load_fe_model(path))
     assert data["inputs"] == list(ref.inputs) and data["method"] == "modal"
