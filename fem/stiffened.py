@@ -114,8 +114,8 @@ def _orthonormal(Z0: np.ndarray, Phi: np.ndarray, M: sp.spmatrix
     """``Q = Z0 C + Phi D``, ``M``-orthonormal and ``M``-orthogonal to ``Phi``: ``(Q, C, D)``.
 
     Two passes of Gram-Schmidt against ``Phi`` (the second takes out what rounding left),
-    then the symmetric orthonormalisation of the rest, dropping directions below
-    :data:`BASIS_RTOL` of the largest (a flexibility vector already in the span).
+    then the symmetric orthonormalisation of the rest, dropping directions whose
+    ``M``-norm squared is below :data:`BASIS_RTOL` of their vectors' (already in the span).
     """
     norms = np.sqrt(np.einsum("ij,ij->j", Z0, np.asarray(M @ Z0)))
     unit = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 0.0)
@@ -154,8 +154,10 @@ def stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
         The unknowns ``K_m`` acts on (``E``).
     k : (r, r) float
         ``K_m`` there.
-    krylov : (n, 3 r) float
-        ``[Y_1 | Y_2 | Y_3]``, ``Y_1 = K^-1 E``, ``Y_(j+1) = K^-1 M Y_j``.
+    krylov : (n, d r) float
+        ``[Y_1 | ... | Y_d]``, ``d >= 2`` (:data:`KRYLOV_DEPTH`), ``Y_1 = K^-1 E``,
+        ``Y_(j+1) = K^-1 M Y_j``: the first ``d - 1`` blocks join the basis, the last
+        gives the bound.
     count : callable
         ``count(tau)``: eigenvalues of the stiffened pencil below ``tau``, or ``None``
         when it cannot tell (:class:`cabdyn.fem.sturm.StiffenedCount`).
@@ -222,7 +224,7 @@ def _stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
     scales = mode_scales(K_stiffened, M, X)
     rounding = np.finfo(float).eps * scales / theta
     bound = np.maximum(eta, rounding)
-    ok = eta <= np.maximum(RITZ_RTOL, rounding)
+    ok = (eta <= np.maximum(RITZ_RTOL, rounding)) & (bound < 0.5)  # 0.5: an interval
     kept = int(np.argmin(ok)) if not ok.all() else m
     kept = min(kept, int(wanted))
     if kept == 0:
