@@ -40,7 +40,7 @@ from cabdyn.fem.massprops import MassProperties, mass_properties
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.pencil import FreePencil
 from cabdyn.fem.rigid import rigid_body_vectors
-from cabdyn.fem.static import KrylovLoads, Loads
+from cabdyn.fem.static import KrylovLoads, Loads, StaticSolution
 from cabdyn.fem.stiffened import KRYLOV_DEPTH
 from cabdyn.fem.sturm import StiffenedCount, stiffened_count
 from cabdyn.fem.system import FESystem, build_system, stiffened_system
@@ -318,12 +318,14 @@ def analyse(
         at_least, known = counted.modes, (counted.tau, counted.below)
         loads = static_loads(model, system, fe_excitation(model))
     mounts = mount_unit_loads(system) if flexibility and system.grounded else None
+    on_mounts = None if mounts is None or loads is None else _on_mounts(loads, mounts[1])
     if mounts is None:
         rhs = loads
-    else:  # the mounts' unit loads as a block of their own, after the response's, with
-        # the Krylov blocks from which the stiff-cab limit takes its modes
+    else:  # the mounts' unit loads with the Krylov blocks the stiff-cab limit takes its
+        # modes from; the response's loads as a block of their own unless they act on
+        # mount unknowns only, when K^-1 E gives their solution (one block solved less)
         flex_loads = KrylovLoads(mounts[1], KRYLOV_DEPTH)
-        rhs = (flex_loads,) if loads is None else (loads, flex_loads)
+        rhs = (flex_loads,) if loads is None or on_mounts is not None else (loads, flex_loads)
     solved, solved_for, flex = None, 0, None
     while True:
         need = max(wanted, at_least or 0)
@@ -332,9 +334,12 @@ def analyse(
             solved = fe_modes(model, system, need, known_below=known, static_rhs=rhs,
                               count_below=count_below, pencil=pencil)
             solved_for = need
-            if mounts is not None:  # the mounts' block apart: the response's as alone
+            if mounts is not None:
                 flex = mount_flexibility(mounts[0], mounts[2], solved.static[-1])
-                response_static = None if loads is None else solved.static[0]
+                if on_mounts is not None:
+                    response_static = _combined(solved.static[-1], on_mounts)
+                else:
+                    response_static = None if loads is None else solved.static[0]
                 solved = replace(solved, static=response_static)
         fe = solved.lowest(wanted)
         comparison = compare(lmodes.frequencies_hz, lmodes.shapes, fe.frequencies_hz,
@@ -350,6 +355,27 @@ def analyse(
     return CrossCheck(model, system, mass, lumped, lmodes, fe, comparison, labels, share,
                       stiffness_scale, solved_modes=None if solved is fe else solved,
                       response_modes=at_least, mount_flexibility=flex)
+
+
+def _on_mounts(loads: np.ndarray, units: np.ndarray) -> np.ndarray | None:
+    """``E^T B`` when the loads ``B`` act on the unknowns of the unit loads ``E`` alone
+    (``B = E E^T B`` exactly: ``E`` selects unknowns), else ``None``."""
+    loads = np.asarray(loads, dtype=float)
+    rows = np.asarray(units).any(axis=1)
+    if np.any(loads[~rows]):
+        return None
+    return np.asarray(units).T @ loads
+
+
+def _combined(static: StaticSolution | None, c: np.ndarray) -> StaticSolution | None:
+    """``K^-1 B = (K^-1 E) c`` from the first block of the mounts' static solution: the
+    response's loads ``B = E c`` on mount unknowns (:func:`_on_mounts`).  Its backward error
+    follows from that of ``K^-1 E``; the response checks it again on its own
+    system (:mod:`cabdyn.fem.response`)."""
+    if static is None:
+        return None
+    x = static.x[:, :c.shape[0]] @ c
+    return replace(static, x=x)
 
 
 def _more_modes_needed(comparison: Comparison, computed: int, ndof: int) -> bool:

@@ -11,7 +11,9 @@ from cabdyn import pipeline
 from cabdyn.core.zero_modes import mode_scales
 from cabdyn.fem.linalg import inertia
 from cabdyn.fem.modal import _reduced
+from cabdyn.fem.static import backward_error
 from cabdyn.fem.system import stiffened_system
+from cabdyn.flexresponse import fe_excitation, static_loads
 from cabdyn.outputs import dump_json
 
 
@@ -38,10 +40,19 @@ def test_limit_from_the_reduced_basis_within_its_bounds(cab, counting_factorisat
         np.testing.assert_array_equal(limit.fe_modes.frequencies_hz,
                                       before.fe_modes.frequencies_hz)
         return
-    # the mount block is solved apart: the response's static solution is unchanged
+    # The response's loads act on mount unknowns only, so its static solution is K^-1 E
+    # times E^T B (one block solved less): the same solution to the solves' forward error,
+    # both with backward errors below 1e-15 and K's condition ~1e6 here (measured 5e-11 of
+    # the largest entry; 1e-8 leaves room), and a residual as small.
     s, s0 = with_flex.solved_modes or with_flex.fe_modes, plain.solved_modes or plain.fe_modes
     if s0.static is not None:
-        np.testing.assert_array_equal(s.static.x, s0.static.x)
+        np.testing.assert_allclose(s.static.x, s0.static.x, rtol=0,
+                                   atol=1e-8 * np.abs(s0.static.x).max())
+        system = with_flex.system
+        K, _, _ = system.reduced()
+        B = static_loads(with_flex.model, system, fe_excitation(with_flex.model))
+        x_r = s.static.x[system.reduction.kept]
+        assert backward_error(K, x_r, B) <= 1e-14  # STATIC_BACKWARD, as a converged solve
     np.testing.assert_array_equal(s.frequencies_hz, s0.frequencies_hz)
     scale = pipeline.stiff_limit_scale(with_flex)
     taus = counting_factorisations()
@@ -85,3 +96,15 @@ def test_limit_from_the_reduced_basis_within_its_bounds(cab, counting_factorisat
     for tau in [fe.sturm.checkpoint, *(0.5 * (lam[j] + lam[j + 1]) for j in range(6, 11))]:
         found = count(tau)
         assert found is not None and found == inertia(pencil.at(tau)).negative
+
+
+def test_loads_on_mount_unknowns_are_told_apart():
+    # E selects unknowns 1 and 3 of 5; B on them is E (E^T B), exactly; one entry
+    # elsewhere and it is not.
+    E = np.zeros((5, 2))
+    E[1, 0] = E[3, 1] = 1.0
+    B = np.array([[0.0, 0.0], [2.0, -1.0], [0.0, 0.0], [0.5, 3.0], [0.0, 0.0]])
+    c = pipeline._on_mounts(B, E)
+    np.testing.assert_array_equal(E @ c, B)
+    B[4, 1] = 1e-300
+    assert pipeline._on_mounts(B, E) is None
