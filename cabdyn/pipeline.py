@@ -524,9 +524,13 @@ def stiff_limit(result: CrossCheck, scale: float = LIMIT_SCALE) -> CrossCheck:
     own modes have moved up by ``sqrt(scale)``.  The matrices are those of
     ``result`` with the structure's stiffness scaled
     (:func:`cabdyn.fem.system.stiffened_system`), not assembled again, and the mass
-    properties, the lumped model and its modes are ``result``'s.  Its Sturm check
-    counts from ``result``'s modes and mount flexibility (:func:`limit_count`) when
-    ``result`` has them, else by a factorisation of its own.
+    properties, the lumped model and its modes are ``result``'s.  When ``result`` has its
+    mount flexibility (``analyse(..., flexibility=True)``) the mount modes come from its
+    modes and the flexibility's Krylov blocks, each with a bound and the count checked
+    (:func:`cabdyn.fem.analysis.stiffened_fe_modes`: no factorisation, no eigen-solve,
+    ``fe_modes.bounds`` set); when they cannot, or do not pair every lumped mode, the
+    stiffened pencil is solved for :data:`LIMIT_MODES` modes, its Sturm check counted
+    from ``result`` (:func:`limit_count`) when it can be, else by a factorisation.
 
     Parameters
     ----------
