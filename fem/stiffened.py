@@ -59,7 +59,7 @@ import scipy.sparse as sp
 from threadpoolctl import threadpool_limits
 
 from cabdyn.core.zero_modes import mode_scales
-from cabdyn.fem.sturm import GAP_RTOL, SturmCheck
+from cabdyn.fem.sturm import GAP_RTOL, SturmCheck, stiffness_range
 
 __all__ = ["KRYLOV_DEPTH", "RITZ_RTOL", "StiffenedModes", "stiffened_modes"]
 
@@ -93,6 +93,8 @@ class StiffenedModes:
         ``max(eta, eps s / theta)``: some eigenvalue lies in ``theta / (1 +- bound)``,
         ``s`` the mode's rounding scale ``|x|^T |K_s| |x|`` (the rounding level of the
         stiffened pencil itself, which limits a factorisation's solve as well).
+    residuals : (m,) float
+        ``eta`` itself, before the rounding level is taken into the bound.
     scales : (m,) float [rad^2/s^2]
         That rounding scale (:func:`cabdyn.core.zero_modes.mode_scales`).
     sturm : SturmCheck
@@ -104,6 +106,7 @@ class StiffenedModes:
     eigenvalues: np.ndarray
     shapes: np.ndarray
     bounds: np.ndarray
+    residuals: np.ndarray
     scales: np.ndarray
     sturm: SturmCheck
     basis: int
@@ -211,7 +214,7 @@ def _stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
     # x = Phi a + Q b = Phi (a + D b) + [Y_1 ... Y_(d-1)] C b, and K^-1 M maps Y_j to Y_(j+1)
     a_full, cb = a + D @ b, C @ b
     X = Phi @ a + Q @ b
-    W, d = _range(k)
+    W, d = stiffness_range(k)
     G = np.diag(1.0 / ((1.0 - 1.0 / S) * d)) - W.T @ Y1[dofs] @ W
     G = 0.5 * (G + G.T)
     if not np.all(np.linalg.eigvalsh(G) > 0):
@@ -240,17 +243,10 @@ def _stiffened_modes(scale: float, K_stiffened: sp.spmatrix, M: sp.spmatrix,
     if not check.passed:
         return None, (f"{below} eigenvalues below {tau:.6g} rad^2/s^2 by the count, "
                       f"{kept} Ritz values: the basis misses a mode")
-    return StiffenedModes(theta[:kept], X[:, :kept], bound[:kept], scales[:kept], check,
-                          basis), (f"{kept} modes from a basis of {basis} vectors, bounds up "
-                                   f"to {bound[:kept].max():.2g}")
-
-
-def _range(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``k = W diag(d) W^T`` on its range: ``(W, d)``, as :func:`cabdyn.fem.sturm.stiffened_count`
-    takes it."""
-    d, W = np.linalg.eigh(k)
-    keep = d > 1e-12 * max(float(np.abs(d).max(initial=0.0)), 1e-300)
-    return W[:, keep], d[keep]
+    found = StiffenedModes(theta[:kept], X[:, :kept], bound[:kept], eta[:kept],
+                           scales[:kept], check, basis)
+    return found, (f"{kept} modes from a basis of {basis} vectors, bounds up to "
+                   f"{bound[:kept].max():.2g}")
 
 
 def _checkpoint(theta: np.ndarray, top: float, kept: int,

@@ -217,11 +217,17 @@ def stiffened_count(scale: float, tau0: float, lam: np.ndarray, shapes: np.ndarr
     """
     lam = np.asarray(lam, dtype=float)
     use = lam < tau0
-    k = 0.5 * (np.asarray(k, dtype=float) + np.asarray(k, dtype=float).T)
-    d, W = np.linalg.eigh(k)
-    keep = d > 1e-12 * max(float(np.abs(d).max(initial=0.0)), 1e-300)
-    W, d = W[:, keep], d[keep]
+    W, d = stiffness_range(k)
     flex = np.asarray(flexibility, dtype=float)
     return StiffenedCount(float(scale), float(tau0), lam[use],
                           W.T @ np.asarray(shapes, dtype=float)[:, use],
                           W.T @ (0.5 * (flex + flex.T)) @ W, d)
+
+
+def stiffness_range(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``k = W diag(d) W^T`` on its range (``k`` symmetrised, eigenvalues above 1e-12 of
+    the largest): ``(W, d)``."""
+    k = np.asarray(k, dtype=float)
+    d, W = np.linalg.eigh(0.5 * (k + k.T))
+    keep = d > 1e-12 * max(float(np.abs(d).max(initial=0.0)), 1e-300)
+    return W[:, keep], d[keep]

@@ -92,18 +92,20 @@ def test_mount_modes_lie_within_their_bounds(mounted_chain, scale) -> None:
 
 def test_the_bound_is_the_true_residual_of_the_stiffened_operator(mounted_chain) -> None:
     # eta = |x - theta K_s^-1 M x|_M from a dense solve with K_s, against the Woodbury
-    # evaluation from K^-1 (module docstring); they differ by the rounding of the data
-    # (relative 1e-11) times S, and where the bound is the rounding level it is larger.
-    scale = 1e3
-    found, why, K_s, M = _stiffened(mounted_chain, seed=2, scale=scale)
-    assert found is not None, why
-    X, theta = found.shapes, found.eigenvalues
-    e = X - theta * np.linalg.solve(K_s.toarray(), M @ X)
-    eta = np.sqrt(np.einsum("ij,ij->j", e, M @ e))
-    assert np.all(found.bounds >= eta - 1e-11 * scale)
-    rounding = EPS * found.scales / theta
-    own = found.bounds > rounding  # bounds that are eta itself, not the rounding level
-    np.testing.assert_allclose(found.bounds[own], eta[own], rtol=1e-2, atol=1e-11 * scale)
+    # evaluation from K^-1 (module docstring). On this chain both are at their rounding
+    # floor, the data's relative accuracy (~1e-11) times S (measured: 1e-9..6e-9 at S = 1e2,
+    # 8e-9..6e-8 at 1e3, the two within a factor 4 of each other), so what can be asserted
+    # is that floor for both and the bound covering the dense residual.
+    for scale in (1e2, 1e3):
+        found, why, K_s, M = _stiffened(mounted_chain, seed=2, scale=scale)
+        assert found is not None, why
+        X, theta = found.shapes, found.eigenvalues
+        e = X - theta * np.linalg.solve(K_s.toarray(), M @ X)
+        eta = np.sqrt(np.einsum("ij,ij->j", e, M @ e))
+        assert np.all(found.residuals <= 1e-10 * scale) and np.all(eta <= 1e-10 * scale)
+        assert np.all(found.bounds >= np.maximum(found.residuals, eta))
+        np.testing.assert_array_equal(
+            found.bounds, np.maximum(found.residuals, EPS * found.scales / theta))
 
 
 def _within_bounds(found, K_s, M) -> None:
@@ -140,9 +142,12 @@ def test_no_count_no_modes(mounted_chain) -> None:
 
 def test_a_shorter_sequence_keeps_modes_within_their_bounds(mounted_chain) -> None:
     # depth 2: the basis is the modes and K^-1 E alone, K^-1 M K^-1 E gives the bound
+    given = 0
     for scale in (1e1, 1e2, 1e3):
         found, why, K_s, M = _stiffened(mounted_chain, seed=3, scale=scale, depth=2)
         if found is None:
             assert "bound" in why or "count" in why
         else:
             _within_bounds(found, K_s, M)
+            given += 1
+    assert given >= 2  # measured: modes at all three scales (1 mode at S = 10, 6 above)
