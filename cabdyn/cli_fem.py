@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -186,12 +185,8 @@ def modes_report(path: str, count: int | None, strict: bool,
             "message": mech.message, "extra_modes": mech.extra_modes,
             "nodes": mech.nodes, "sets": list(mech.sets)},
         "zero_thresholds_rad2_s2": res.zero_thresholds,
-        "sturm": None if sturm is None else {
-            "passed": sturm.passed, "checkpoint_rad2_s2": sturm.checkpoint,
-            "checkpoint_hz": math.sqrt(max(sturm.checkpoint, 0.0)) / (2 * math.pi),
-            "below_checkpoint": sturm.below_checkpoint,
-            "computed_below_checkpoint": sturm.computed_below_checkpoint,
-            "below_shift": sturm.below_shift, "solves": sturm.solves},
+        "sturm": None if sturm is None else sturm.as_dict(),
+        "method": res.method,
     }
 
 
@@ -309,6 +304,8 @@ def run_modes(args: argparse.Namespace) -> int:
     checked = "" if sturm is None else (
         f"; Sturm check: {sturm['below_checkpoint']} eigenvalues below "
         f"{sturm['checkpoint_hz']:.4g} Hz, {sturm['computed_below_checkpoint']} found")
+    if report["method"]:
+        checked += f"; {report['method']}"
     print(f"{report['ndof']} unknowns ({report['ndof_total']} DOF), "
           f"{report['zero_modes']} zero mode(s), expected {report['expected_zero_modes']}"
           + checked)

@@ -212,6 +212,8 @@ class CrossCheck:
             "fe_dominant": list(self.fe_labels),
             "fe_effective_mass_pct": self.fe_modes.effective_mass_pct,
             "structure_strain_share": self.strain_share,
+            "fe_method": self.fe_modes.method,
+            "fe_sturm": None if self.fe_modes.sturm is None else self.fe_modes.sturm.as_dict(),
         })
         return out
 

@@ -105,6 +105,9 @@ class FEModes:
         For modes from a reduced basis (:func:`stiffened_fe_modes`): an eigenvalue lies
         within ``theta / (1 +- bound)`` of each (:mod:`cabdyn.fem.stiffened`);
         ``None`` for modes of an eigen-solve, converged to its own tolerance.
+    method : str
+        How the modes were computed: the eigen-solver's method
+        (:attr:`cabdyn.fem.modal.ModalResult.method`) or ``"reduced basis"``.
     """
 
     frequencies_hz: np.ndarray
@@ -124,6 +127,7 @@ class FEModes:
     zero_thresholds: np.ndarray | None = None
     static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
     bounds: np.ndarray | None = None
+    method: str = ""
 
     def lowest(self, k: int) -> FEModes:
         """The lowest ``k`` of these modes (all when there are fewer), sharing the arrays.
@@ -226,7 +230,8 @@ def modal_analysis(
                    min(res.zero_modes, k), expected, centroid, gamma, eff, pct, totals,
                    red.n_free, system.ndof, mechanism, res.sturm, res.zero_thresholds[:k],
                    tuple(_expanded(red, b) for b in res.static)
-                   if isinstance(res.static, tuple) else _expanded(red, res.static))
+                   if isinstance(res.static, tuple) else _expanded(red, res.static),
+                   method=res.method)
 
 
 def stiffened_fe_modes(system: FESystem, modes: FEModes, flexibility: MountFlexibility,
@@ -277,7 +282,7 @@ def stiffened_fe_modes(system: FESystem, modes: FEModes, flexibility: MountFlexi
     pct = 100.0 * eff / np.where(totals > 0, totals, 1.0)
     return FEModes(np.sqrt(lam) / (2 * np.pi), lam, x, 0, 0, modes.reference_m, gamma, eff,
                    pct, totals, modes.ndof, modes.ndof_total, None, found.sturm, thresholds,
-                   None, found.bounds), why
+                   None, found.bounds, "reduced basis"), why
 
 
 def _expanded(red, static: StaticSolution | None) -> StaticSolution | None:

@@ -119,6 +119,12 @@ class ModalResult:
         ``K^-1 B`` of the ``static_rhs`` given to :func:`solve_modes` (full length,
         zeros on the eliminated DOFs), made with the solve's own factor; a tuple for a
         tuple of load blocks.
+    method : str
+        How the eigenpairs were computed: ``"dense shift-invert (LAPACK)"``,
+        ``"shift-invert Lanczos (ARPACK)"`` or ``"block shift-invert Lanczos"``
+        (:mod:`cabdyn.fem.shift_invert`), with what else the solve needed: the reason when
+        the block method gave way to ARPACK, a second shift, deflated runs that found
+        modes the first run missed.  Empty when no mode was asked for.
     """
 
     frequencies_hz: np.ndarray
@@ -130,6 +136,7 @@ class ModalResult:
     zero_thresholds: np.ndarray | None = None
     sturm: SturmCheck | None = None
     static: StaticSolution | tuple[StaticSolution | None, ...] | None = None
+    method: str = ""
 
 
 def _sign_convention(x: np.ndarray) -> np.ndarray:
@@ -246,8 +253,9 @@ def _verified(p: Problem, count: int, sigma: float | None,
               known: tuple[float, int] | None = None,
               rhs: Loads | tuple[Loads, ...] | None = None,
               ) -> tuple[np.ndarray, np.ndarray, float, SturmCheck,
-                         StaticSolution | tuple[StaticSolution | None, ...] | None]:
+                         StaticSolution | tuple[StaticSolution | None, ...] | None, str]:
     """Solve, check definiteness and the Sturm count; repair a mismatch (module docstring).
+    The last item returned names the eigen-method (:attr:`ModalResult.method`).
 
     The static solution of ``rhs`` (if any) is made once, with the first solve's factor
     and its Lanczos modes (:func:`cabdyn.fem.static.refined_static`; its accuracy rests
@@ -279,7 +287,11 @@ def _verified(p: Problem, count: int, sigma: float | None,
             complete = not sparse and (lam.size < m or m == p.n)
             check, said = _sturm(p, lam, x, count, complete, s.below_shift, solves, known)
             if check is not None and check.passed:
-                return lam, x, s.sigma, check, static
+                method = s.method if attempt == 0 else f"{s.method} at a second shift"
+                if deflation:
+                    method += (f", with {deflation} deflated run(s) of ARPACK for the modes "
+                               "the Sturm count showed missing")
+                return lam, x, s.sigma, check, static, method
             seen.append(said)
             missing = GUARD if check is None else (check.below_checkpoint
                                                    - check.computed_below_checkpoint)
@@ -400,7 +412,7 @@ def solve_modes(
     else:
         rhs = None if static_rhs is None else loads_on(static_rhs, idx)
     with solver_threads(p.backend):
-        lam, x, sigma, sturm, static = _verified(p, count, sigma, known_below, rhs)
+        lam, x, sigma, sturm, static, method = _verified(p, count, sigma, known_below, rhs)
     lam, x = lam[:count], x[:, :count]
     # normalised and signed in place: no (n, k) copies beside the solver's (1 GB each for
     # 120 modes of a 1 M DOF cab)
@@ -421,7 +433,7 @@ def solve_modes(
         static = (tuple(_full_static(b, idx, n) for b in static) if isinstance(static, tuple)
                   else _full_static(static, idx, n))
     return ModalResult(freq, lam, shapes, int(np.sum(zero)), float(sigma), tol_hz, thresholds,
-                       sturm, static)
+                       sturm, static, method)
 
 
 def _full_static(static: StaticSolution | None, idx: np.ndarray, n: int

@@ -30,6 +30,11 @@ DENSE_LIMIT = 400  # at most this many free DOFs: dense generalized eigensolver
 FIRST_RESTARTS = 100  # restarts allowed at the default shift before it is re-estimated
 ESTIMATE_ITERATIONS = 12  # block inverse iterations that re-estimate the lowest eigenvalue
 
+#: Names of the eigen-methods (``Solution.method``, :attr:`cabdyn.fem.modal.ModalResult.method`).
+DENSE = "dense shift-invert (LAPACK)"
+ARPACK = "shift-invert Lanczos (ARPACK)"
+BLOCK = "block shift-invert Lanczos"
+
 
 @dataclass(frozen=True, eq=False)
 class Problem:
@@ -66,6 +71,9 @@ class Solution:
     below_shift: int
     factor: Factor | None
     solves: int
+    #: How the eigenpairs were computed (:data:`DENSE`, :data:`ARPACK`, :data:`BLOCK`),
+    #: with the reason when the block method gave way to ARPACK.
+    method: str = ""
 
 
 def default_shift(K: sp.spmatrix, M: sp.spmatrix) -> float:
@@ -163,29 +171,32 @@ def _sparse_modes(p: Problem, count: int, sigma: float, seed: int) -> Solution:
         below = _below_shift(p, sigma, factor)
         if below and sigma <= 0:
             raise not_definite(below, _nearest_below(p, factor, sigma), sigma)
-        lam, x = _lanczos(p, count, factor, sigma, seed)
+        lam, x, method = _lanczos(p, count, factor, sigma, seed)
         if not np.all(np.isfinite(lam)):
             raise ModelError(singular_message(sigma))
     except BaseException:
         factor.release()
         raise
-    return Solution(lam, x, sigma, below, factor, 1)
+    return Solution(lam, x, sigma, below, factor, 1, method)
 
 
 def _lanczos(p: Problem, count: int, factor: Factor, sigma: float, seed: int
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """The shift-invert Lanczos run: the block method for many modes of a large problem
-    (:func:`cabdyn.fem.block_lanczos.use_block`), ARPACK otherwise and when the block
-    method breaks down (a block it cannot orthonormalise, a Ritz vector whose true
-    residual disagrees with its estimate)."""
+             ) -> tuple[np.ndarray, np.ndarray, str]:
+    """The shift-invert Lanczos run and its method's name: the block method for many modes
+    of a large problem (:func:`cabdyn.fem.block_lanczos.use_block`), ARPACK otherwise and
+    when the block method breaks down (a block it cannot orthonormalise, a Ritz vector
+    whose true residual disagrees with its estimate; the name then says why)."""
+    method = ARPACK
     if use_block(p.n, count):
         try:
-            return block_modes(p.K, p.M, count, factor, sigma, limits=p.limits,
-                               start=p.start, progress=p.progress, seed=seed, steps=p.steps)
-        except Breakdown:
-            pass
-    return lanczos_modes(p.K, p.M, count, factor, sigma, limits=p.limits, start=p.start,
-                         progress=p.progress, seed=seed, steps=p.steps)
+            lam, x = block_modes(p.K, p.M, count, factor, sigma, limits=p.limits,
+                                 start=p.start, progress=p.progress, seed=seed, steps=p.steps)
+            return lam, x, BLOCK
+        except Breakdown as exc:
+            method = f"{ARPACK}, after the block method broke down ({exc})"
+    lam, x = lanczos_modes(p.K, p.M, count, factor, sigma, limits=p.limits, start=p.start,
+                           progress=p.progress, seed=seed, steps=p.steps)
+    return lam, x, method
 
 
 def _nearest_below(p: Problem, factor: Factor, sigma: float) -> float | None:
@@ -242,7 +253,7 @@ def solve_free(p: Problem, count: int, sigma: float | None, seed: int) -> Soluti
             sigma = _refine_shift(_dense_modes(p, min(count + 6, n), sigma0)[0], sigma0, floor)
             solves = 2
         lam, x, below = _dense_modes(p, count, sigma)
-        return Solution(lam, x, sigma, below, None, solves)
+        return Solution(lam, x, sigma, below, None, solves, DENSE)
     if sigma is not None:
         return _sparse_modes(p, count, sigma, seed)
     sigma0 = default_shift(p.K, p.M)
@@ -259,12 +270,10 @@ def solve_free(p: Problem, count: int, sigma: float | None, seed: int) -> Soluti
         new = _estimated_shift(p, count, sigma0, floor)
         if new is None:
             raise
-        second = _sparse_modes(p, count, new, seed)
-        return Solution(second.lam, second.x, new, second.below_shift, second.factor, 2)
+        return replace(_sparse_modes(p, count, new, seed), solves=2)
     elastic = first.lam[first.lam > floor]
     new = _refine_shift(first.lam, first.sigma, floor)
     if elastic.size in (0, first.lam.size) or 1 / 3 < new / first.sigma < 3.0:
         return first  # no near-null space to swamp the elastic modes, or a good shift already
     first.factor.release()
-    second = _sparse_modes(p, count, new, seed)
-    return Solution(second.lam, second.x, new, second.below_shift, second.factor, 2)
+    return replace(_sparse_modes(p, count, new, seed), solves=2)

@@ -62,6 +62,14 @@ class SturmCheck:
         """The count agrees with the computed spectrum."""
         return self.below_checkpoint == self.computed_below_checkpoint
 
+    def as_dict(self) -> dict:
+        """Plain data for JSON (the ``sturm`` object of ``cabdyn fem modes --json``)."""
+        return {"passed": self.passed, "checkpoint_rad2_s2": self.checkpoint,
+                "checkpoint_hz": float(np.sqrt(max(self.checkpoint, 0.0)) / (2 * np.pi)),
+                "below_checkpoint": self.below_checkpoint,
+                "computed_below_checkpoint": self.computed_below_checkpoint,
+                "below_shift": self.below_shift, "solves": self.solves}
+
 
 def checkpoint(lam: np.ndarray, wanted: int, floor: float, complete: bool) -> float | None:
     """A point in the first clear gap of sorted ``lam`` at or above its ``wanted``-th value.

@@ -191,6 +191,7 @@ def test_solve_modes_with_the_block_method_matches_arpack(monkeypatch) -> None:
     mac = np.einsum("ij,ij->j", block.shapes, M @ arpack.shapes) ** 2
     assert mac.min() > 1 - 1e-8  # mass-normalised shapes
     assert block.sturm.passed and block.sturm.below_checkpoint == arpack.sturm.below_checkpoint
+    assert block.method == si.BLOCK and arpack.method == si.ARPACK  # each says how it was made
 
 
 def test_sturm_check_catches_a_mode_the_block_method_missed(monkeypatch) -> None:
@@ -209,6 +210,7 @@ def test_sturm_check_catches_a_mode_the_block_method_missed(monkeypatch) -> None
     count = _gap_after(exact, 20)
     res = solve_modes(K, M, count)
     assert made and res.sturm.passed and res.sturm.solves > len(made)  # repaired
+    assert res.method.startswith(si.BLOCK) and "deflated run(s) of ARPACK" in res.method
     np.testing.assert_allclose(res.eigenvalues, exact[:count], rtol=1e-10)
 
 
@@ -222,6 +224,8 @@ def test_breakdown_falls_back_to_arpack(monkeypatch) -> None:
     _forced(monkeypatch)
     res = solve_modes(K, M, 20)
     np.testing.assert_allclose(res.eigenvalues, exact[:20], rtol=1e-10)
+    # the fallback is said, with the block method's reason
+    assert res.method == f"{si.ARPACK}, after the block method broke down (test)"
 
 
 def test_use_block_thresholds(monkeypatch) -> None:

@@ -48,6 +48,9 @@ def test_free_chain_matches_dense(n_nodes: int) -> None:
     np.testing.assert_allclose(res.frequencies_hz[6:], ref[6:], rtol=1e-8)
     np.testing.assert_allclose(res.shapes.T @ M @ res.shapes, np.eye(16), atol=1e-8)
     assert np.all(np.diff(res.frequencies_hz) >= 0)
+    # 120 DOF take the dense path, 720 Lanczos (DENSE_LIMIT = 400 free DOFs)
+    assert res.method == ("dense shift-invert (LAPACK)" if n_nodes == 20
+                          else "shift-invert Lanczos (ARPACK)")
 
 
 @pytest.mark.parametrize("n_nodes", [20, 120])
@@ -281,6 +284,8 @@ def test_sturm_mismatch_is_detected_and_repaired(lose_lowest) -> None:
     ref = _dense_freqs(K[free][:, free], M[free][:, free])[:10]
     np.testing.assert_allclose(res.frequencies_hz, ref, rtol=1e-8)
     assert len(made) == 1 and res.sturm.passed and res.sturm.solves == 2  # one deflated run
+    assert res.method == ("shift-invert Lanczos (ARPACK), with 1 deflated run(s) of ARPACK for "
+                          "the modes the Sturm count showed missing")
 
 
 def test_persistent_sturm_mismatch_is_an_error(lose_lowest) -> None:
