@@ -57,6 +57,7 @@ def response_report(path: str, result: FlexResponse) -> dict[str, Any]:
     out: dict[str, Any] = {
         "model": str(path),
         "frequencies_hz": result.frequencies,
+        "grid": result.grid,
         "dof_names": dict(zip(DOFS, result.lumped.axes.motion_names)),
         "weightings": dict(zip(DOFS, result.weightings)),
         "inputs": list(result.inputs),
@@ -97,7 +98,9 @@ def response_text(path: str, result: FlexResponse) -> str:
            if fe.method == "modal" else "direct sparse solve at every frequency")
     lines = [f"model: {path}", f"FE: {how}",
              f"{len(result.inputs)} base inputs ({', '.join(result.inputs)}), {f.size} "
-             f"frequencies {f[0]:g}-{f[-1]:g} Hz", ""]
+             f"frequencies {f[0]:g}-{f[-1]:g} Hz"
+             + (" (the resolved grid of the FE and lumped resonances)"
+                if result.grid == "resolved" else ""), ""]
     names = result.lumped.axes.motion_names
     for pc in result.points:
         rows = [[d, names[k], f"{pc.fe.rms[k]:.4g}", f"{pc.lumped.rms[k]:.4g}",

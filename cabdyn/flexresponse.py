@@ -24,7 +24,7 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,7 @@ from cabdyn.core.mounts import DOFS
 from cabdyn.core.schema import Table
 from cabdyn.fe_to_lumped import lumped_from_fe
 from cabdyn.fem.analysis import FEModes
+from cabdyn.fem.modal import solve_modes
 from cabdyn.fem.model import FEModel, PointAttachment
 from cabdyn.fem.points import point_output_matrix
 from cabdyn.fem.response import (
@@ -42,6 +43,7 @@ from cabdyn.fem.response import (
     base_input_matrices,
     direct_response,
     free_system,
+    modal_poles,
     modal_response,
     modal_superposition,
     reduced_loads,
@@ -56,6 +58,14 @@ from cabdyn.lumped.random import (
     mount_longitudinal,
     output_psd,
     summarise,
+)
+from cabdyn.lumped.resolved_grid import (
+    REACH,
+    error_note,
+    lumped_poles,
+    resolved_summary,
+    response_grid,
+    trapezoid_weights,
 )
 
 #: Modes superposed by default (with the residual correction).
@@ -207,6 +217,9 @@ class FlexResponse:
     convergence : ModeConvergence or None
         With ``check_hz`` (:func:`response_from_modes`): the modes up to the band's top
         against all of them.
+    grid : {"excitation", "resolved"}
+        The excitation's grid as given, or the resolved grid of the FE and lumped
+        resonances (``[excitation] grid``, :func:`resolved_grid`).
     """
 
     frequencies: np.ndarray
@@ -219,6 +232,7 @@ class FlexResponse:
     departure_hz: dict[str, float | None]
     notes: tuple[str, ...] = ()
     convergence: ModeConvergence | None = None
+    grid: str = "excitation"
 
     def first_departure_hz(self) -> float | None:
         """Lowest departure frequency of the translations at the points whose lumped
@@ -239,8 +253,18 @@ def key(point: str, dof: str, label: str) -> str:
     return f"{point}:{dof}|{label}"
 
 
-def frac(a: np.ndarray, b: np.ndarray, axis: int = 0) -> np.ndarray:
-    """FRAC of two frequency responses along ``axis`` (module docstring); 0 for a zero one."""
+def frac(a: np.ndarray, b: np.ndarray, axis: int = 0,
+         weights: np.ndarray | None = None) -> np.ndarray:
+    """FRAC of two frequency responses along ``axis`` (module docstring); 0 for a zero one.
+
+    ``weights`` (along ``axis``) turn the sums into quadratures over a non-uniform grid
+    (the trapezoid weights of a resolved grid); without them every frequency counts
+    alike, as on a uniform grid."""
+    if weights is not None:
+        shape = [1] * a.ndim
+        shape[axis] = -1
+        a = a * np.sqrt(np.reshape(weights, shape))
+        b = b * np.sqrt(np.reshape(weights, shape))
     num = np.abs(np.sum(a * b.conj(), axis=axis)) ** 2
     den = np.sum(np.abs(a) ** 2, axis=axis) * np.sum(np.abs(b) ** 2, axis=axis)
     return np.divide(num, den, out=np.zeros_like(num), where=den > 0.0)
@@ -252,7 +276,8 @@ def third_octave_edges(f_min: float, f_max: float) -> np.ndarray:
     return 10.0 ** ((n - 0.5) / 10.0)
 
 
-def departure(frequencies: np.ndarray, a: np.ndarray, b: np.ndarray) -> float | None:
+def departure(frequencies: np.ndarray, a: np.ndarray, b: np.ndarray,
+              weights: np.ndarray | None = None) -> float | None:
     """Lower edge [Hz] of the first third-octave band in which the FE response ``a`` parts
     from the lumped ``b`` ((n_f,) complex each): band RMS magnitudes differing by more
     than :data:`MAGNITUDE_THRESHOLD` of the lumped one, or a band FRAC below
@@ -262,8 +287,11 @@ def departure(frequencies: np.ndarray, a: np.ndarray, b: np.ndarray) -> float | 
     Bands, not single frequencies: with the mounts' damping ratios of 1e-3 a frequency
     shift of a few tenths of a per cent moves a peak out of its own half-power band, and a
     frequency-by-frequency comparison would call that a departure at the first mode.
+    ``weights`` as in :func:`frac` (band sums as quadratures on a non-uniform grid).
     """
     f = np.asarray(frequencies, dtype=float)
+    if weights is not None:
+        a, b = a * np.sqrt(weights), b * np.sqrt(weights)
     edges = third_octave_edges(f[0], f[-1])
     band = np.searchsorted(edges, f, side="right") - 1
     levels_a = np.bincount(band, np.abs(a) ** 2, minlength=edges.size)
@@ -314,15 +342,32 @@ def fe_response(model: FEModel, *, modes: int = DEFAULT_MODES, method: str = "mo
     check_points(model)
     system = system or build_system(model)
     lumped = lumped_from_fe(model, system).replace(excitation=exc)
-    f = exc.frequencies
+    if method not in ("modal", "direct"):
+        raise ValueError(f"method must be 'modal' or 'direct', found {method!r}")
     fs = base_excited_system(model, system, exc)
+    if exc.grid == "resolved":
+        # the grid needs the FE poles: the modes first (for the direct solve as well,
+        # which only takes the peaks' places from them)
+        res = solve_modes(fs.K, fs.M, modes, zero_tol_hz=model.modes.zero_tolerance_hz)
+        if res.zero_modes:
+            raise ModelError(f"the model has {res.zero_modes} zero-frequency mode(s) on its "
+                             "mounts: base excitation needs a cab restrained by its mounts")
+        poles = modal_poles(fs, res.shapes, res.eigenvalues, damping=damping)
+        grid = resolved_grid(exc, lumped, poles)
+        f, inv = np.unique(grid.frequencies, return_inverse=True)
+        if method == "modal":
+            fe = modal_superposition(fs, f, res.shapes, res.eigenvalues, res.frequencies_hz,
+                                     residual=residual, damping=damping)
+        else:
+            fe = direct_response(fs, f)
+        return compare_responses(model, lumped, exc.replace(frequencies=grid.frequencies),
+                                 _expanded(fe, grid.frequencies, inv), grid=grid)
+    f = exc.frequencies
     if method == "modal":
         fe = modal_response(fs, f, modes, residual=residual, damping=damping,
                             zero_tol_hz=model.modes.zero_tolerance_hz)
-    elif method == "direct":
-        fe = direct_response(fs, f)
     else:
-        raise ValueError(f"method must be 'modal' or 'direct', found {method!r}")
+        fe = direct_response(fs, f)
     return compare_responses(model, lumped, exc, fe)
 
 
@@ -391,10 +436,60 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
     top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
     if top is not None and not 0 < top < modes.frequencies_hz.size:
         top = check_hz = None  # no mode above the top (or none below): nothing to compare
-    fe = modal_superposition(fs, exc.frequencies, modes.shapes, modes.eigenvalues,
+    lumped = lumped.replace(excitation=exc)
+    grid = None
+    if exc.grid == "resolved":
+        poles = modal_poles(fs, modes.shapes, modes.eigenvalues, damping=damping,
+                            shape_rows=fs.dofs)
+        grid = resolved_grid(exc, lumped, poles)
+        exc = exc.replace(frequencies=grid.frequencies)
+    f, inv = np.unique(exc.frequencies, return_inverse=True)
+    fe = modal_superposition(fs, f, modes.shapes, modes.eigenvalues,
                              modes.frequencies_hz, residual=residual, damping=damping,
                              static=static, truncate=top, shape_rows=fs.dofs)
-    return compare_responses(model, lumped.replace(excitation=exc), exc, fe, check_hz)
+    if grid is not None:
+        fe = _expanded(fe, exc.frequencies, inv)
+    return compare_responses(model, lumped, exc, fe, check_hz, grid=grid)
+
+
+def _expanded(fe: BaseResponse, frequencies: np.ndarray, inv: np.ndarray) -> BaseResponse:
+    """``fe``, solved at the distinct points of a resolved grid (its clusters pile points
+    on the band's edges), on the whole grid (``np.unique``'s ``inverse``)."""
+    return replace(fe, frequencies=frequencies, transmissibility=fe.transmissibility[inv],
+                   truncated=None if fe.truncated is None else fe.truncated[inv])
+
+
+@dataclass(frozen=True, eq=False)
+class ResolvedGrid:
+    """The resolved grid of one response (:func:`resolved_grid`).
+
+    Attributes
+    ----------
+    frequencies : (n_f,) float [Hz]
+    half, quarter : (n_f,) bool
+        Its subsets with the steps doubled and quadrupled
+        (:func:`cabdyn.lumped.resolved_grid.response_grid`).
+    weights : (n_f,) float [Hz]
+        Trapezoid weights on ``frequencies``.
+    """
+
+    frequencies: np.ndarray
+    half: np.ndarray
+    quarter: np.ndarray
+    weights: np.ndarray
+
+
+def resolved_grid(exc: Excitation, lumped: LumpedModel, fe_poles: np.ndarray) -> ResolvedGrid:
+    """The excitation's grid with points clustered about every resonance of the FE cab
+    (``fe_poles``, :func:`cabdyn.fem.response.modal_poles`) and of its lumped model
+    (:func:`cabdyn.lumped.resolved_grid.lumped_poles`) that reaches into the band: the
+    FE modes above the band's top get a cluster while ``(1 - REACH) f_d`` lies below it
+    (their tails in the band), the others none."""
+    top = float(exc.frequencies[-1])
+    poles = np.concatenate([np.asarray(fe_poles, dtype=complex), lumped_poles(lumped)])
+    near = poles.imag * (1.0 - REACH) / (2.0 * np.pi) < top
+    F, half, quarter = response_grid(poles[near], exc.frequencies)
+    return ResolvedGrid(F, half, quarter, trapezoid_weights(F))
 
 
 def band_note(fe: BaseResponse) -> str | None:
@@ -417,46 +512,67 @@ def band_note(fe: BaseResponse) -> str | None:
 
 
 def compare_responses(model: FEModel, lumped: LumpedModel, exc: Excitation,
-                      fe: BaseResponse, check_hz: float | None = None) -> FlexResponse:
+                      fe: BaseResponse, check_hz: float | None = None,
+                      grid: ResolvedGrid | None = None) -> FlexResponse:
     """PSDs, statistics, FRAC and departure of an FE solve against the lumped model (and
-    the convergence check of ``fe.truncated`` at ``check_hz`` when there is one)."""
+    the convergence check of ``fe.truncated`` at ``check_hz`` when there is one).
+
+    With ``grid`` (``exc`` and ``fe`` on its frequencies) the mean squares are
+    Richardson's extrapolation on it (:func:`cabdyn.lumped.resolved_grid.resolved_summary`,
+    with a note when its error estimate exceeds
+    :data:`cabdyn.lumped.resolved_grid.RESOLVED_RTOL`) and FRAC and the departure bands
+    are quadratures with its trapezoid weights."""
     f = exc.frequencies
     S_in = input_spectral_matrix(exc, mount_longitudinal(lumped))
     weightings = axis_weightings(model.axes)
     H_l = frequency_response(lumped, exc.base_inputs, f).points
     labels = input_labels(exc)
-    points, fracs, dep = [], {}, {}
+    summary = _summariser(f, weightings, grid)
+    weights = None if grid is None else grid.weights
+    points, fracs, dep, worst = [], {}, {}, (0.0, "")
     for i, att in enumerate(model.point_attachments):
         name = att.point.name
         Hf, Hl = fe.transmissibility[:, 6 * i:6 * i + 6, :], H_l[name]
-        points.append(PointComparison(att, summarise(name, f, output_psd(Hf, S_in), weightings),
-                                      summarise(name, f, output_psd(Hl, S_in), weightings),
-                                      Hf, Hl))
-        values = frac(Hf, Hl)                                                # (6, m)
+        (loc_f, err_f), (loc_l, err_l) = (summary(name, output_psd(H, S_in)) for H in (Hf, Hl))
+        worst = max(worst, (err_f, f"{name} (FE)"), (err_l, f"{name} (lumped)"))
+        points.append(PointComparison(att, loc_f, loc_l, Hf, Hl))
+        values = frac(Hf, Hl, weights=weights)                               # (6, m)
         for d, dof in enumerate(DOFS):
             for j, label in enumerate(labels):
                 fracs[key(name, dof, label)] = float(values[d, j])
-                dep[key(name, dof, label)] = departure(f, Hf[:, d, j], Hl[:, d, j])
+                dep[key(name, dof, label)] = departure(f, Hf[:, d, j], Hl[:, d, j], weights)
     band = band_note(fe)
-    notes = resolution_notes(lumped, f) + ((band,) if band else ()) + tuple(fe.notes)
+    resolution = resolution_notes(lumped, f) if grid is None else error_note(*worst)
+    notes = resolution + ((band,) if band else ()) + tuple(fe.notes)
     convergence = None
     if fe.truncated is not None and check_hz is not None:
-        convergence = mode_convergence(fe, points, S_in, weightings, check_hz)
+        convergence = mode_convergence(fe, points, S_in, weightings, check_hz, grid)
         said = convergence.note()
         notes += (said,) if said else ()
     return FlexResponse(f, tuple(labels), tuple(points), fe, lumped, weightings, fracs, dep,
-                        notes, convergence)
+                        notes, convergence, "excitation" if grid is None else "resolved")
+
+
+def _summariser(f: np.ndarray, weightings: tuple[str, ...], grid: ResolvedGrid | None):
+    """``(name, psd) -> (LocationResponse, error estimate)`` on the grid ``f``: the
+    trapezoid (error 0: not estimated) or, on a resolved grid, its extrapolation."""
+    if grid is None:
+        return lambda name, psd: (summarise(name, f, psd, weightings), 0.0)
+    return lambda name, psd: resolved_summary(name, f, grid.half, grid.quarter, psd,
+                                              weightings)
 
 
 def mode_convergence(fe: BaseResponse, points: list[PointComparison],
                      S_in: np.ndarray, weightings: tuple[str, ...],
-                     top_hz: float) -> ModeConvergence:
-    """``a_v`` and the RMS at each point from ``fe.truncated`` against ``fe``'s own."""
+                     top_hz: float, grid: ResolvedGrid | None = None) -> ModeConvergence:
+    """``a_v`` and the RMS at each point from ``fe.truncated`` against ``fe``'s own
+    (both summarised alike: on ``grid`` when given, :func:`compare_responses`)."""
     av, rms = {}, {}
+    summary = _summariser(fe.frequencies, weightings, grid)
     for i, pc in enumerate(points):
         name = pc.attachment.point.name
         Ht = fe.truncated[:, 6 * i:6 * i + 6, :]
-        loc = summarise(name, fe.frequencies, output_psd(Ht, S_in), weightings)
+        loc, _ = summary(name, output_psd(Ht, S_in))
         ref = pc.fe
         av[name] = float(abs(loc.a_v - ref.a_v) / ref.a_v) if ref.a_v > 0 else 0.0
         rms[name] = {dof: float(abs(a - b) / b) if b > 0 else 0.0

@@ -261,6 +261,7 @@ def response_summary(response: FlexResponse) -> dict:
     out = {"method": fe.method, "modes": fe.modes if fe.method == "modal" else None,
            "residual": bool(fe.residual) if fe.method == "modal" else None,
            "band_hz": [float(response.frequencies[0]), float(response.frequencies[-1])],
+           "grid": response.grid, "frequencies": int(response.frequencies.size),
            "inputs": list(response.inputs), "points": points,
            "departure_hz": response.first_departure_hz(), "notes": list(response.notes)}
     if response.convergence is not None:

@@ -350,6 +350,80 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
                          "base excitation needs a cab restrained by its mounts")
     if frequencies_hz is None:
         frequencies_hz = np.sqrt(lam) / (2.0 * np.pi)
+    rows, phi, Cm, Hm = _modal_damping(fs, shapes, damping, shape_rows)
+    w = 2.0 * np.pi * f[:, None, None]
+    phiKp, phiCp, phiHp = phi.T @ fs.Kp[rows], phi.T @ fs.Cp[rows], phi.T @ fs.Hp[rows]
+    Pphi = np.asarray(sp.csr_matrix(fs.P)[:, rows] @ phi)
+    notes: tuple[str, ...] = ()
+    if residual:
+        PKinvB, notes = _static_part(fs, static)
+        phiB = np.hstack([phiKp, phiCp, phiHp])
+    k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
+    n_out, m = Pphi.shape[0], fs.Kp.shape[1]
+    out = np.empty((f.size, n_out, m), dtype=complex)
+    truncated = np.empty_like(out) if k_t else None
+    with threadpool_limits(1, user_api="blas"):
+        # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
+        # busy machine its hand-offs between the n_f LAPACK calls cost more than the
+        # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
+        # other processes busy; 14 s of a 512 k DOF run's response)
+        for start in range(0, f.size, FREQUENCY_CHUNK):
+            # a chunk of frequencies at a time: the (n_f, k, k) dynamic stiffnesses of a
+            # resolved grid (10^4 points, 99 modes) would be 1.6 GB at once
+            part = slice(start, start + FREQUENCY_CHUNK)
+            wp = w[part]
+            Z = _dynamic_stiffness(lam, Cm, Hm, wp)                            # (c, k, k)
+            B = phiKp + 1j * (wp * phiCp + phiHp)                              # (c, k, m)
+
+            def superpose(k: int, Z=Z, B=B, wp=wp) -> np.ndarray:
+                # the lowest k modes alone: the leading blocks of Z and B are their own
+                sub = Pphi[:, :k] @ np.linalg.solve(Z[:, :k, :k], B[:, :k])
+                if residual:
+                    Rk, Rc, Rh = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
+                    sub += Rk + 1j * (wp * Rc + Rh)
+                return sub
+
+            out[part] = superpose(lam.size)
+            if k_t:
+                truncated[part] = superpose(k_t)
+    return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
+                        residual, damping, notes, k_t, truncated)
+
+
+def modal_poles(fs: FreeSystem, shapes: np.ndarray, eigenvalues: np.ndarray, *,
+                damping: str = "coupled", shape_rows: np.ndarray | None = None) -> np.ndarray:
+    """The poles of :func:`modal_superposition`'s modal system (same arguments).
+
+    The roots of ``det(s^2 I + s Cm + diag(lam) + j Hm) = 0``, ``Cm`` and ``Hm`` the
+    mounts' damping projected on the modes as the superposition takes it: the peaks of
+    ``H(w)`` lie at ``Im(s)`` with half-width ``-Re(s)`` for the roots with ``Im(s) > 0``
+    (with a loss factor the hysteretic term is taken at every ``w`` alike, as in the
+    response, so the roots locate its peaks as well).  The residual correction adds
+    no pole.
+
+    Returns
+    -------
+    (2 k,) complex [rad/s]
+        All roots, from the eigenvalues of the ``(2 k, 2 k)`` first-order form.
+    """
+    if damping not in DAMPING:
+        raise ValueError(f"damping must be one of {DAMPING}, found {damping!r}")
+    lam = np.asarray(eigenvalues, dtype=float)
+    _, _, Cm, Hm = _modal_damping(fs, np.asarray(shapes), damping, shape_rows)
+    k = lam.size
+    A = np.zeros((2 * k, 2 * k), dtype=complex)
+    A[:k, k:] = np.eye(k)
+    A[k:, :k] = -(np.diag(lam) + 1j * Hm)
+    A[k:, k:] = -Cm
+    return np.linalg.eigvals(A)
+
+
+def _modal_damping(fs: FreeSystem, shapes: np.ndarray, damping: str,
+                   shape_rows: np.ndarray | None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The unknowns the inputs, damping and outputs touch (:func:`_touched`), the modes'
+    rows there and the projected damping ``Cm = Phi^T C Phi``, ``Hm = Phi^T H Phi`` (their
+    diagonals with ``damping = "modal"``)."""
     rows = _touched(fs)
     phi = shapes[rows if shape_rows is None else shape_rows[rows]]             # (r, k)
 
@@ -359,34 +433,11 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
     Cm, Hm = _projected(on_rows(fs.C), phi), _projected(on_rows(fs.H), phi)
     if damping == "modal":
         Cm, Hm = np.diag(np.diag(Cm)), np.diag(np.diag(Hm))
-    w = 2.0 * np.pi * f[:, None, None]
-    phiKp, phiCp, phiHp = phi.T @ fs.Kp[rows], phi.T @ fs.Cp[rows], phi.T @ fs.Hp[rows]
-    Pphi = np.asarray(sp.csr_matrix(fs.P)[:, rows] @ phi)
-    notes: tuple[str, ...] = ()
-    if residual:
-        PKinvB, notes = _static_part(fs, static)
-        phiB = np.hstack([phiKp, phiCp, phiHp])
-    Z = _dynamic_stiffness(lam, Cm, Hm, w)                                     # (n_f, k, k)
-    B = phiKp + 1j * (w * phiCp + phiHp)                                       # (n_f, k, m)
+    return rows, phi, Cm, Hm
 
-    def superpose(k: int) -> np.ndarray:
-        # the lowest k modes alone: the leading blocks of Z and B are their own
-        out = Pphi[:, :k] @ np.linalg.solve(Z[:, :k, :k], B[:, :k])
-        if residual:
-            Rk, Rc, Rh = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
-            out += Rk + 1j * (w * Rc + Rh)
-        return out
 
-    k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
-    with threadpool_limits(1, user_api="blas"):
-        # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
-        # busy machine its hand-offs between the n_f LAPACK calls cost more than the
-        # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
-        # other processes busy; 14 s of a 512 k DOF run's response)
-        out = superpose(lam.size)
-        truncated = superpose(k_t) if k_t else None
-    return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
-                        residual, damping, notes, k_t, truncated)
+#: Frequencies whose dynamic stiffnesses :func:`modal_superposition` forms at a time.
+FREQUENCY_CHUNK = 512
 
 
 #: Largest normwise backward error (:func:`cabdyn.fem.static.backward_error`) of a given

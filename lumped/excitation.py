@@ -52,6 +52,8 @@ _INTERPOLATION = ("linear", "loglog")
 #: Largest analysis grid accepted from a model file (a typo in ``step`` must not
 #: exhaust the memory: 10^6 points x 36 complex entries per input pair is already ~0.6 GB).
 MAX_FREQUENCIES = 1_000_000
+#: Values of ``[excitation] grid`` (:attr:`Excitation.grid`).
+GRIDS = ("excitation", "resolved")
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,11 @@ class Excitation:
     recorded : object or None
         The :class:`cabdyn.lumped.measured.RecordedSpectra` it came from (for
         comparisons of measured and simulated responses).
+    grid : {"excitation", "resolved"}
+        Where the random response is evaluated (``[excitation] grid``): on
+        ``frequencies`` as given, or on the resolved grid of the model's resonances
+        (:mod:`cabdyn.lumped.resolved_grid`: ``frequencies`` plus points clustered about
+        every damped mode, integrated by Richardson's extrapolation of the trapezoid).
     """
 
     frequencies: np.ndarray
@@ -126,6 +133,7 @@ class Excitation:
     recorded: object | None = None
     hull: object | None = None
     shock: object | None = None
+    grid: str = "excitation"
 
     @property
     def base_inputs(self) -> list[BaseInput]:
@@ -157,6 +165,7 @@ def parse_excitation(table: Table, base_dir: Path) -> Excitation:
     from cabdyn.lumped.shock import parse_shock
 
     frequencies = _grid(table)
+    grid = table.string("grid", "excitation", choices=GRIDS)
     sub = table.table("shock", required=False)
     shock = parse_shock(sub) if sub is not None else None
     source = table.string("source", "psd", choices=("psd", "vehicle"))
@@ -166,7 +175,8 @@ def parse_excitation(table: Table, base_dir: Path) -> Excitation:
         # The inputs and their spectra come from the [vehicle] hull model (the loader
         # builds them once the mounts are known: cabdyn.lumped.vehicle).
         table.done()
-        return Excitation(frequencies, (), None, table.source, hull="vehicle", shock=shock)
+        return Excitation(frequencies, (), None, table.source, hull="vehicle", shock=shock,
+                          grid=grid)
     vehicle = table.table("vehicle", required=False)
     speed = None
     if vehicle is not None:
@@ -188,7 +198,7 @@ def parse_excitation(table: Table, base_dir: Path) -> Excitation:
             raise table.error(None, f"{item.key} repeats mount {item.mount!r} direction "
                               f"{item.direction!r} of {seen[pair]}")
         seen[pair] = item.key
-    return Excitation(frequencies, inputs, speed, table.source, shock=shock)
+    return Excitation(frequencies, inputs, speed, table.source, shock=shock, grid=grid)
 
 
 def _check_shock_keys(sub: Table, source: str) -> None:

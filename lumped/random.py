@@ -131,7 +131,9 @@ class RandomResponse:
     axes : AxisLabels
     warnings : tuple of str
         What the values rest on and does not hold: a resonance the grid does not
-        resolve (:mod:`cabdyn.lumped.grid_check`).
+        resolve (:mod:`cabdyn.lumped.grid_check`), or on a resolved grid
+        (``[excitation] grid = "resolved"``) an error estimate above
+        :data:`cabdyn.lumped.resolved_grid.RESOLVED_RTOL`.
     """
 
     frequencies: np.ndarray
@@ -220,6 +222,8 @@ def random_response(model: LumpedModel, excitation: Excitation | None = None) ->
     """
     exc = require_excitation(model) if excitation is None else excitation
     check_point_names(model)
+    if exc.grid == "resolved":
+        return _resolved_response(model, exc)
     f = exc.frequencies
     fr = frequency_response(model, exc.base_inputs, f)
     S_in = input_spectral_matrix(exc, mount_longitudinal(model))
@@ -229,6 +233,30 @@ def random_response(model: LumpedModel, excitation: Excitation | None = None) ->
         locations.append(summarise(name, f, output_psd(Hp, S_in), weightings))
     return RandomResponse(f, tuple(locations), weightings, model.axes,
                           grid_warnings(model, f))
+
+
+def _resolved_response(model: LumpedModel, exc: Excitation) -> RandomResponse:
+    """:func:`random_response` on the resolved grid of ``model``'s damped modes
+    (``[excitation] grid = "resolved"``, :mod:`cabdyn.lumped.resolved_grid`)."""
+    from cabdyn.lumped.resolved_grid import (
+        error_note,
+        lumped_poles,
+        resolved_summary,
+        response_grid,
+    )
+
+    F, half, quarter = response_grid(lumped_poles(model), exc.frequencies)
+    on = exc.replace(frequencies=F)
+    fr = frequency_response(model, on.base_inputs, F)
+    S_in = input_spectral_matrix(on, mount_longitudinal(model))
+    weightings = axis_weightings(model.axes)
+    named = [("centroid", fr.centroid), *fr.points.items()]
+    found = [resolved_summary(name, F, half, quarter, output_psd(H, S_in), weightings)
+             for name, H in named]
+    worst = max(range(len(found)), key=lambda i: found[i][1])
+    return RandomResponse(F, tuple(loc for loc, _ in found), weightings, model.axes,
+                          grid_warnings(model, F) + error_note(found[worst][1],
+                                                               named[worst][0]))
 
 
 def grid_warnings(model: LumpedModel, frequencies: np.ndarray) -> tuple[str, ...]:

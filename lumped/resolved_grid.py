@@ -53,6 +53,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from cabdyn.core.errors import ModelError
+from cabdyn.lumped import iso2631
 from cabdyn.lumped.excitation import input_delays, input_psds
 from cabdyn.lumped.frf import transmissibility
 from cabdyn.lumped.modal_frf import (
@@ -63,7 +64,7 @@ from cabdyn.lumped.modal_frf import (
     pole_residue,
 )
 from cabdyn.lumped.model import LumpedModel
-from cabdyn.lumped.random import mount_longitudinal
+from cabdyn.lumped.random import LocationResponse, mount_longitudinal, summarise
 
 #: Geometric points over the band added to the excitation's grid (power-law parts); odd.
 BASE_POINTS = 101
@@ -320,3 +321,125 @@ def _modal_factored(pr: PoleResidue, Y: np.ndarray, F: np.ndarray, a: np.ndarray
 
 def _take(pr: PoleResidue, idx: np.ndarray) -> PoleResidue:
     return PoleResidue(pr.poles[idx], pr.shapes[idx], pr.residues[idx], pr.condition[idx])
+
+
+# -- the random response of one model on its resolved grid ------------------------------
+
+#: Largest relative error estimate of a mean square on a resolved grid
+#: (:func:`resolved_summary`) before the response says so.
+RESOLVED_RTOL = 1e-3
+
+
+def response_grid(poles: np.ndarray, base: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The resolved grid of one response (``[excitation] grid = "resolved"``).
+
+    Parameters
+    ----------
+    poles : (p,) complex [rad/s]
+        The resonances to resolve (those with ``Im > 0`` get a cluster of points,
+        :func:`peak_points`; the others are ignored).
+    base : (n_b,) float [Hz]
+        The excitation's grid.
+
+    Returns
+    -------
+    F : (n_f,) float [Hz]
+        As :func:`resolved_frequencies` makes it for one design: ascending, with repeated
+        points (a cluster moved to a band edge) whose trapezoid intervals have zero width.
+    half, quarter : (n_f,) bool
+        The points of the same grid with the clustering and geometric steps doubled
+        (:func:`integrate`'s subset) and quadrupled (for the error estimate of
+        :func:`resolved_summary`; ``PEAK_POINTS - 1`` and ``BASE_POINTS - 1`` are
+        multiples of 4, so both keep the ends and the peak centres).
+    """
+    up = np.asarray(poles, dtype=complex)
+    up = up[up.imag > 0][None, :]
+    base = np.asarray(base, dtype=float)
+    F, half = resolved_frequencies(up, base)
+    n_peaks = up.shape[1]
+
+    def every(step: int) -> np.ndarray:
+        return np.concatenate([np.ones(base.size, bool), np.arange(BASE_POINTS) % step == 0,
+                               np.tile(np.arange(PEAK_POINTS) % step == 0, n_peaks)])
+
+    # the order resolved_frequencies sorts by: the same stable argsort of the same grid
+    lo, hi = float(base[0]), float(base[-1])
+    grid = np.concatenate([base, np.geomspace(lo, hi, BASE_POINTS),
+                           peak_points(up, lo, hi)[0]])
+    order = np.argsort(grid, kind="stable")
+    if not np.array_equal(grid[order], F[0]) or not np.array_equal(every(2)[order], half[0]):
+        raise AssertionError("the resolved grid's subsets are out of step with its points")
+    return F[0], half[0], every(4)[order]
+
+
+def trapezoid_weights(F: np.ndarray) -> np.ndarray:
+    """``w`` with ``sum(w * g) = trapezoid(g, F)`` for any ``g`` on the grid ``F``."""
+    F = np.asarray(F, dtype=float)
+    w = np.zeros(F.size)
+    h = np.diff(F)
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    return w
+
+
+def resolved_summary(name: str, F: np.ndarray, half: np.ndarray, quarter: np.ndarray,
+                     psd: np.ndarray, weightings: tuple[str, ...]
+                     ) -> tuple[LocationResponse, float]:
+    """:func:`cabdyn.lumped.random.summarise` on a resolved grid, with its error estimate.
+
+    The mean squares (of the RMS and the weighted RMS; ``a_v`` from the latter) are
+    Richardson's extrapolation ``R = (4 T(F) - T(F[half])) / 3`` of the trapezoid
+    (:func:`integrate`); the peak PSD and its frequency are those of the whole grid.
+
+    Returns
+    -------
+    LocationResponse
+    error : float
+        The largest ``|R - R'| / (15 R)`` over the mean squares, ``R'`` the same
+        extrapolation on the grid with every step doubled (``F[half]`` and
+        ``F[quarter]``): Romberg's estimate of the error of ``R``, which falls 16-fold
+        per halving of the steps once they resolve the peaks.  Over the DOFs whose mean
+        square is at least 1e-12 of the location's largest.  On the built-in lumped
+        BR-400 (centroid, 939 points) the estimate is at most 1.1e-4 and the error
+        against a uniform 1e-4 Hz grid (277 501 points) at most 1.3e-4, the latter
+        grid's own error included.
+    """
+    levels = [summarise(name, F[m], psd[m], weightings)
+              for m in (np.ones(F.size, bool), half, quarter)]
+    errors = []
+
+    def extrapolated(attr: str) -> np.ndarray:
+        t1, t2, t4 = (getattr(loc, attr) ** 2 for loc in levels)
+        r1 = np.maximum((4.0 * t1 - t2) / 3.0, 0.0)
+        r2 = (4.0 * t2 - t4) / 3.0
+        big = (r1 >= 1e-12 * r1.max(initial=0.0)) & (r1 > 0.0)
+        errors.append(np.max(np.abs(r1 - r2)[big] / (15.0 * r1[big]), initial=0.0))
+        return np.sqrt(r1)
+
+    rms, weighted = extrapolated("rms"), extrapolated("weighted_rms")
+    a_v = float(iso2631.vibration_total_value(weighted[:3]))
+    fine = levels[0]
+    return (LocationResponse(name, fine.psd, rms, fine.peak, fine.msp_hz, weighted, a_v),
+            float(max(errors)))
+
+
+def error_note(worst: float, where: str) -> tuple[str, ...]:
+    """The note when a resolved grid's error estimate exceeds :data:`RESOLVED_RTOL`."""
+    if worst <= RESOLVED_RTOL:
+        return ()
+    return (f"the resolved grid's error estimate for a mean square at {where} is "
+            f"{100 * worst:.2g} % (more than {100 * RESOLVED_RTOL:g} %): a resonance lies "
+            "away from the poles the grid was clustered on (frequency-dependent mounts, "
+            "strongly coupled damping) or the excitation's spectrum has features its grid "
+            "does not resolve; refine the excitation's grid there",)
+
+
+def lumped_poles(model: LumpedModel) -> np.ndarray:
+    """The roots of every damped mode of ``model`` (at its mounts' reference frequencies,
+    :func:`cabdyn.lumped.modes.damped_modes`): (p,) complex [rad/s]."""
+    from cabdyn.lumped.modes import damped_modes
+
+    roots = damped_modes(model).roots
+    return np.concatenate([np.asarray(r, dtype=complex) for r in roots]) if roots else \
+        np.zeros(0, dtype=complex)

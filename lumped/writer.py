@@ -94,6 +94,8 @@ def _excitation(exc: Excitation, target: Path) -> list[str]:
         return ["", "[excitation]", 'source = "recording"',
                 f"band = [{_num(f[0])}, {_num(f[-1])}]"]
     out = ["", "[excitation]", f"frequencies = {_vec(f)}"]
+    if exc.grid != "excitation":
+        out.append(f"grid = {_str(exc.grid)}")
     if exc.speed is not None:
         out += ["[excitation.vehicle]", f"speed = {_num(exc.speed)}"]
     for item in exc.inputs:

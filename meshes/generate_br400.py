@@ -163,6 +163,10 @@ EXCITATION_INPUTS = (("front-left", "y"), ("front-right", "y"), ("rear", "y"), (
 #: Its band [Hz]: the thesis's 0.25 Hz grid, taken past the cab's first structural
 #: modes (31-47 Hz) to 80 Hz so that the flexible cab's response is seen.
 EXCITATION_BAND = {"start": 0.25, "stop": 80.0, "step": 0.25}
+#: The response is evaluated on the resolved grid of the cab's resonances: the thesis's
+#: grid is 50-100 times coarser than the mounts' half-power bandwidths (damping ratios of
+#: 1e-3), and on it the seat's a_v came out at less than half its value.
+EXCITATION_GRID = "resolved"
 
 
 def _offset(offset: Sequence[float], sign: float = 1.0) -> tuple[float, float, float]:
@@ -357,7 +361,8 @@ def br400_excitation(layout: str) -> list[tuple[str, object]]:
     inputs = [{"mount": m, "direction": d, "psd": 1.0} for m, d in EXCITATION_INPUTS]
     return [("excitation", {"#": "thesis chapter VI: flat unit acceleration PSDs on y01, "
                                  "y02, y03 and x03, uncorrelated",
-                            "frequencies": dict(EXCITATION_BAND)}),
+                            "frequencies": dict(EXCITATION_BAND),
+                            "grid": EXCITATION_GRID}),
             ("excitation.inputs", inputs)]
 
 

@@ -233,3 +233,81 @@ def test_factored_spectra_equal_the_direct_solve_with_the_full_input_matrix(
                               mount_longitudinal(model))
     direct = np.einsum("fri,fij,frj->fr", Hd, S, Hd.conj()).real
     assert np.allclose(psd[0], direct, rtol=0, atol=1e-10 * direct.max())
+
+
+def _white_noise_on(grid: str):
+    lo, hi = 0.05, 200.0
+    data = copy.deepcopy(ONE_DOF)
+    data["excitation"]["frequencies"] = {"start": lo, "stop": hi, "step": 0.05}
+    data["excitation"]["grid"] = grid
+    return model_from_dict(data), _white_noise_reference(lo, hi)[0]
+
+
+def test_random_response_on_the_resolved_grid_matches_the_closed_form() -> None:
+    # [excitation] grid = "resolved": the same clustered grid and extrapolation as the
+    # selection above, so the same 2e-4 (measured 7.6e-5 there); the excitation's 0.05 Hz
+    # grid (a fifth of the half-power bandwidth) is more than 10 % off and says so
+    from cabdyn.lumped.random import random_response
+
+    model, rms = _white_noise_on("resolved")
+    assert model.excitation.grid == "resolved"
+    got = random_response(model)
+    assert got.location("centroid").rms[1] == pytest.approx(rms, rel=2e-4)
+    # its own error estimate is below RESOLVED_RTOL (the one warning left is the
+    # undamped rotations' at 15.9 Hz, which the vertical input does not excite)
+    assert not [w for w in got.warnings if "error estimate" in w]
+    assert len(got.warnings) == 1 and "undamped resonance" in got.warnings[0]
+    assert got.frequencies.size > model.excitation.frequencies.size
+    plain = random_response(_white_noise_on("excitation")[0])
+    assert abs(plain.location("centroid").rms[1] / rms - 1) > 0.1
+    assert plain.warnings and "resonance" in plain.warnings[0]
+
+
+def test_resolved_grid_error_estimate_says_when_the_clusters_are_too_coarse(
+        monkeypatch) -> None:
+    # 9 points per peak: a step of a quarter of the half-width at the centre, coarser
+    # further out; the extrapolated mean square is then off by well over 1e-3 and
+    # Romberg's estimate must say so (121 points: silent, above)
+    from cabdyn.lumped.random import random_response
+
+    model, rms = _white_noise_on("resolved")
+    monkeypatch.setattr(resolved_grid, "PEAK_POINTS", 9)
+    got = random_response(model)
+    error = abs(got.location("centroid").rms[1] ** 2 / rms ** 2 - 1)
+    assert error > resolved_grid.RESOLVED_RTOL
+    assert len([w for w in got.warnings if "error estimate" in w]) == 1
+
+
+def test_resolved_subsets_halve_and_quarter_the_clusters() -> None:
+    # every other and every fourth point of each cluster and of the geometric points,
+    # all of the excitation's own points, the peak centres in all three
+    from cabdyn.lumped.resolved_grid import response_grid
+
+    base = np.linspace(1.0, 20.0, 39)
+    poles = np.array([-0.01 + 2j * np.pi * 5.0, -0.02 + 2j * np.pi * 12.0, -3.0 + 0j])
+    F, half, quarter = response_grid(poles, base)
+    assert F.size == base.size + resolved_grid.BASE_POINTS + 2 * PEAK_POINTS
+    assert np.all(np.diff(F) >= 0.0)
+    assert half.sum() == base.size + 51 + 2 * 61
+    assert quarter.sum() == base.size + 26 + 2 * 31
+    assert np.all(half[quarter])  # nested
+    assert np.isin(base, F[quarter]).all()
+    for fd in (5.0, 12.0):
+        assert np.min(np.abs(F[quarter] - fd)) < 1e-12 * fd  # the peak centre is kept
+
+
+def test_excitation_grid_key_is_checked_and_written(tmp_path) -> None:
+    from cabdyn.lumped.writer import model_toml
+
+    data = copy.deepcopy(ONE_DOF)
+    data["excitation"]["grid"] = "fine"
+    with pytest.raises(ModelError, match=r"m\.toml: excitation\.grid: expected one of "
+                                         r"excitation, resolved, found 'fine'"):
+        model_from_dict(data, source="m.toml")
+    model, _ = _white_noise_on("resolved")
+    path = tmp_path / "w.toml"
+    path.write_text(model_toml(model, path))
+    assert load_model(path).excitation.grid == "resolved"
+    plain, _ = _white_noise_on("excitation")
+    path.write_text(model_toml(plain, path))
+    assert "grid" not in path.read_text() and load_model(path).excitation.grid == "excitation"

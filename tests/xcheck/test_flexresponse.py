@@ -192,8 +192,10 @@ def test_builtin_cab_carries_the_lumped_models_excitation_and_a_seat_point(br400
     assert [(i.mount, i.direction) for i in exc.inputs] == \
         [(i.mount, i.direction) for i in lumped.inputs]
     assert [i.psd for i in exc.inputs] == [i.psd for i in lumped.inputs] == [1.0] * 4
-    # the thesis's 0.25 Hz grid, carried past the first structural modes to 80 Hz
+    # the thesis's 0.25 Hz grid, carried past the first structural modes to 80 Hz, and
+    # the response on the resolved grid of the cab's resonances (docs/flexible-cab.md)
     np.testing.assert_allclose(exc.frequencies, np.arange(1, 321) * 0.25)
+    assert exc.grid == "resolved" and lumped.grid == "excitation"
     (seat,) = br400_excited.point_attachments
     assert seat.point.name == "driver-seat" and seat.how == "set"
     nodes = br400_excited.coords[seat.nodes]
@@ -205,8 +207,9 @@ def test_builtin_cab_carries_the_lumped_models_excitation_and_a_seat_point(br400
 def test_stiff_br400_seat_response_equals_the_lumped(br400_excited):
     # moduli x 1e5: the first structural mode moves from 31 Hz to ~9.4 kHz, so the FE cab
     # is the rigid cab of the lumped model (same mass matrix, same mounts): the issue asks
-    # 0.2 % on the RMS; measured 0.06 % at most (the residual of the 6 structural-free
-    # modes of a 9708-DOF model against a 6-DOF one)
+    # 0.2 % on the RMS; measured 0.006 % at most on the model's resolved grid (0.06 % on
+    # the thesis's 0.25 Hz grid, where the peaks' sampling magnified the difference): the
+    # residual of the 6 structural-free modes of a 9708-DOF model against a 6-DOF one
     res = fe_response(scale_stiffness(br400_excited, 1e5), modes=12)
     pc = res.points[0]
     np.testing.assert_allclose(pc.fe.rms, pc.lumped.rms, rtol=2e-3)
@@ -224,6 +227,30 @@ def test_frac_and_departure_of_known_responses():
     b = a * np.where(f > 20.0, 2.0, 1.0)               # doubles above 20 Hz
     # the third-octave band holding 20 Hz starts at 10^(12.5/10) = 17.8 Hz
     assert departure(f, b, a) == pytest.approx(10 ** 1.25)
+
+
+
+def test_frac_and_departure_with_weights_are_quadratures_on_a_non_uniform_grid():
+    # On a grid 8 times denser in 9-11 Hz (as a resolved grid is about a peak) the
+    # trapezoid-weighted FRAC (0.99839) equals the FRAC of a uniform 200 001-point grid
+    # (measured 1.6e-7, allowed 1e-5), where the plain sums, weighting the dense part
+    # 8-fold, are 1.4e-3 off
+    from cabdyn.lumped.resolved_grid import trapezoid_weights
+
+    def pair(f):
+        a = 1.0 / (1.0 - (f / 10.0) ** 2 + 0.1j * f / 10.0)
+        return a, a * (1.0 + 0.02j * f) / (1.0 + 0.004 * f)
+
+    uniform = np.linspace(1.0, 50.0, 200_001)
+    f = np.unique(np.concatenate([np.linspace(1.0, 50.0, 981), np.linspace(9.0, 11.0, 801)]))
+    want = frac(*pair(uniform))
+    got = frac(*pair(f), weights=trapezoid_weights(f))
+    assert got == pytest.approx(want, rel=1e-5)
+    assert abs(frac(*pair(f)) / want - 1) > 1e-3
+    a = pair(f)[0]
+    assert departure(f, a, a, trapezoid_weights(f)) is None
+    doubled = a * np.where(f > 20.0, 2.0, 1.0)
+    assert departure(f, doubled, a, trapezoid_weights(f)) == pytest.approx(10 ** 1.25)
 
 
 def test_response_cli_json_contract(tmp_path, capsys):
@@ -713,3 +740,78 @@ def test_a_static_solution_that_fails_its_check_is_made_afresh_with_a_note(box):
     np.testing.assert_array_equal(bad.transmissibility, plain.transmissibility)
     np.testing.assert_allclose(good.transmissibility, plain.transmissibility, rtol=1e-9,
                                atol=1e-9 * np.abs(plain.transmissibility).max())
+
+
+def _resolved_box(tmp_path):
+    path = excited_box(tmp_path)
+    path.write_text(path.read_text().replace("[excitation]\n", '[excitation]\ngrid = "resolved"\n'))
+    return load_fe_model(path)
+
+
+def test_resolved_grid_converges_where_uniform_grids_do_not(tmp_path, monkeypatch):
+    # The box's flexible modes are barely damped by the mounts (damping ratios of 2e-6 to
+    # 5e-3 on its superposed modes): their peaks are 1e-5 Hz wide and carry much of the
+    # response.  The resolved grid (4 517 points) converges: 481 instead of 121 points per
+    # peak change the mean squares by 3e-5 (measured); allowed 3e-4.  Uniform grids of the
+    # same band do not: 0.5 Hz (60 points) and 0.01 Hz (2 951 points) put the seat's FE
+    # a_v 79 and 70 % low (measured; the lumped model, damped at 0.45-0.97 %, is within
+    # 5.4e-5 already at 0.01 Hz).  The slow test below checks against quadrature.
+    import cabdyn.lumped.resolved_grid as rg
+
+    box = _resolved_box(tmp_path)
+    res = fe_response(box)
+    assert res.grid == "resolved" and not [n for n in res.notes if "error estimate" in n]
+    assert res.frequencies.size == res.fe.transmissibility.shape[0] > 4000
+    monkeypatch.setattr(rg, "PEAK_POINTS", 481)
+    monkeypatch.setattr(rg, "BASE_POINTS", 401)
+    fine = fe_response(box)
+    for a, b in zip(res.points, fine.points):
+        for side in ("fe", "lumped"):
+            np.testing.assert_allclose(getattr(a, side).rms ** 2, getattr(b, side).rms ** 2,
+                                       rtol=3e-4)
+    monkeypatch.undo()
+    exc = fe_excitation(box)
+    for step in (0.5, 0.01):
+        f = np.arange(0.5, 30.0 + step / 2, step)
+        uniform = fe_response(box, excitation=exc.replace(frequencies=f, grid="excitation"))
+        assert uniform.points[0].fe.a_v < 0.5 * res.points[0].fe.a_v
+
+
+@pytest.mark.slow
+def test_resolved_grid_matches_adaptive_quadrature_on_the_box(tmp_path):
+    # Independent reference: scipy's adaptive Gauss-Kronrod quadrature (quad_vec, relative
+    # tolerance 1e-10) of the same PSDs, evaluated point by point from the same modes, with
+    # break points at every pole and at 1, 3, ..., 1000 half-widths either side (without
+    # them it steps over the 1e-5 Hz wide peaks: 40-65 % low in x and z).  Measured: the
+    # twelve mean squares (two points x six DOFs) within 1.6e-4; allowed 5e-4 (above the
+    # 1e-4 level of the extrapolation's own error on the BR-400).  About a minute.
+    import scipy.integrate as integrate
+
+    from cabdyn.fem.modal import solve_modes
+    from cabdyn.fem.response import modal_poles, modal_superposition
+    from cabdyn.flexresponse import DEFAULT_MODES, base_excited_system
+    from cabdyn.lumped.excitation import input_spectral_matrix
+    from cabdyn.lumped.random import output_psd
+
+    box = _resolved_box(tmp_path)
+    res = fe_response(box)
+    exc = fe_excitation(box)
+    fs = base_excited_system(box, build_system(box), exc)
+    modes = solve_modes(fs.K, fs.M, DEFAULT_MODES, zero_tol_hz=box.modes.zero_tolerance_hz)
+    up = modal_poles(fs, modes.shapes, modes.eigenvalues)
+    up = up[up.imag > 0]
+    fd, gamma = up.imag / (2 * np.pi), -up.real / (2 * np.pi)
+    lo, hi = exc.frequencies[0], exc.frequencies[-1]
+    steps = np.array([0, 1, 3, 10, 30, 100, 300, 1000])
+    breaks = (fd[:, None] + gamma[:, None] * np.concatenate([steps, -steps[1:]])).ravel()
+    breaks = np.unique(breaks[(breaks > lo) & (breaks < hi)])
+
+    def psd(x):
+        H = modal_superposition(fs, np.array([x]), modes.shapes,
+                                modes.eigenvalues).transmissibility
+        S = input_spectral_matrix(exc.replace(frequencies=np.array([x])), {})
+        return np.concatenate([output_psd(H[:, :6], S)[0], output_psd(H[:, 6:12], S)[0]])
+
+    ref, _ = integrate.quad_vec(psd, lo, hi, points=list(breaks), epsrel=1e-10, limit=50000)
+    got = np.concatenate([pc.fe.rms for pc in res.points]) ** 2
+    np.testing.assert_allclose(got, ref, rtol=5e-4)

@@ -115,9 +115,9 @@ def test_hybrid_response_at_the_seat_against_the_fe(br400):
     # Asked: at most half the rigid model's largest error in every window.  (At 36-40 Hz
     # the hybrid misses the front-right input by 1.04 against the rigid model's 1.55.)
     model, system, lumped, modes = br400
-    exc = fe_excitation(model)
+    exc = fe_excitation(model).replace(grid="excitation")  # the windows on the thesis grid
     f = exc.frequencies
-    H_fe = fe_response(model, system=system, modes=50).points[0].H_fe
+    H_fe = fe_response(model, system=system, modes=50, excitation=exc).points[0].H_fe
     rigid = hybrid_model(model, 0, exc.base_inputs, lumped=lumped)
     hybrid = hybrid_model(model, SEAT_MODES, exc.base_inputs, modes=modes, lumped=lumped,
                           flexibility=elastic_flexibility(model))
