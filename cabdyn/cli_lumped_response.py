@@ -174,6 +174,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     from cabdyn.lumped.sweep import run_sweep as sweep
 
     model = load(args.model)
+    if model.excitation is not None and model.excitation.grid == "resolved":
+        print("cabdyn: note: the sweep evaluates every design on the excitation's own grid "
+              "([excitation] grid = \"resolved\" is the random response's)", file=sys.stderr)
     settings = [parse_setting(text) for text in args.settings]
     result = sweep(model, settings, args.at, progress=stderr_progress())
     if result.grid is not None:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING, Any
 
 from cabdyn.cli_lumped import load
@@ -106,6 +107,12 @@ def run_select(args: argparse.Namespace) -> int:
     model = load(args.model)
     if model.selection is None:
         raise ModelError(f"{model.source}: no [selection] table")
+    exc = model.excitation
+    if exc is not None and exc.grid == "resolved" and model.selection.grid != "resolved":
+        print("cabdyn: note: the selection evaluates every design on the excitation's own "
+              "grid ([excitation] grid = \"resolved\" is the random response's); set "
+              "selection.grid = \"resolved\" for a grid per design that resolves its "
+              "resonances", file=sys.stderr)
     result = select(model, progress=stderr_progress())
     fe = None
     if args.fe:

@@ -87,16 +87,23 @@ def peak_points(poles: np.ndarray, lo: float, hi: float) -> np.ndarray:
     Returns
     -------
     (n, p_up * PEAK_POINTS) float [Hz]
-        ``p_up`` = the poles with positive imaginary part (the same count per design).
+        ``p_up`` = the most poles with positive imaginary part of any design; a design
+        with fewer (a mode overdamped in it: two real roots) has its spare clusters on
+        ``lo`` (zero-width intervals), so that every design has the same count.
     """
     n = poles.shape[0]
-    up = np.sort(poles[poles.imag > 0].reshape(n, -1), axis=1)
+    pos = poles.imag > 0
+    p_up = int(pos.sum(axis=1).max(initial=0))
+    order = np.argsort(np.where(pos, poles.imag, np.inf), axis=1, kind="stable")[:, :p_up]
+    up = np.take_along_axis(poles, order, 1)
+    spare = ~np.take_along_axis(pos, order, 1)
+    up = np.where(spare, 1j, up)                 # a placeholder, moved to lo below
     fd = up.imag / (2.0 * np.pi)
     gamma = np.maximum(-up.real / (2.0 * np.pi), 1e-12 * fd)       # half-width [Hz]
     big_u = np.arcsinh(REACH * fd / gamma)
     u = np.linspace(-1.0, 1.0, PEAK_POINTS)
     pts = fd[..., None] + gamma[..., None] * np.sinh(big_u[..., None] * u)
-    undamped = (-up.real < MIN_DAMPING_RATIO * np.abs(up))[..., None]
+    undamped = (spare | (-up.real < MIN_DAMPING_RATIO * np.abs(up)))[..., None]
     return np.clip(np.where(undamped, lo, pts).reshape(n, -1), lo, hi)
 
 

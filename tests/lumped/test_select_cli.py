@@ -115,3 +115,21 @@ def test_plot_writes_both_figures(tmp_path, capsys) -> None:
     assert main(["lumped", "select", str(_write(tmp_path)), "--plot", str(out)]) == 0
     assert (out / "psd_before_after.png").stat().st_size > 0
     assert (out / "trade_off.png").stat().st_size > 0
+
+
+def test_a_resolved_excitation_grid_is_said_to_be_the_responses_only(tmp_path, capsys) -> None:
+    # [excitation] grid = "resolved" is the random response's; the selection and the sweep
+    # evaluate on the excitation's grid unless selection.grid says otherwise, and say so
+    path = _write(tmp_path)
+    path.write_text(path.read_text().replace("[excitation]\n", '[excitation]\ngrid = "resolved"\n'))
+    assert main(["lumped", "select", str(path), "--json"]) == 0
+    assert "selection.grid = \"resolved\"" in capsys.readouterr().err
+    assert main(["lumped", "sweep", str(path), "--set", "mounts.a.stiffness_scale=2"]) == 0
+    assert "the sweep evaluates every design on the excitation's own grid" in \
+        capsys.readouterr().err
+    # on resolved grids: some of this population's designs have an overdamped mode (fewer
+    # poles with Im > 0), which the per-design grids pad (they crashed before)
+    resolved = path.read_text().replace('[selection]\n', '[selection]\ngrid = "resolved"\n')
+    path.write_text(resolved)
+    assert main(["lumped", "select", str(path), "--json"]) == 0
+    assert "note" not in capsys.readouterr().err
