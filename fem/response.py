@@ -290,6 +290,12 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
 
     The modes enter only through their rows at the unknowns the inputs, the damping and
     the outputs touch (a few dozen): no product or copy of the ``(n, k)`` shapes.
+    The modal system ``(diag(lam) - w^2 I + j (w Cm + Hm)) q = B(w)`` is solved at every
+    frequency; on :data:`POLE_MIN_FREQUENCIES` or more (a resolved grid) through its poles
+    and residues instead (one eigendecomposition of its balanced ``2 k`` first-order
+    form, then a sum per frequency), kept when its eigenvectors are well-conditioned
+    (:data:`POLE_CONDITION`) and the sum agrees with the solve at every
+    :data:`POLE_CHECK_EVERY`-th frequency and each entry's peak within :data:`POLE_RTOL`.
 
     Parameters
     ----------
@@ -359,33 +365,63 @@ def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndar
         PKinvB, notes = _static_part(fs, static)
         phiB = np.hstack([phiKp, phiCp, phiHp])
     k_t = 0 if truncate is None else max(0, min(int(truncate), lam.size))
-    n_out, m = Pphi.shape[0], fs.Kp.shape[1]
-    out = np.empty((f.size, n_out, m), dtype=complex)
-    truncated = np.empty_like(out) if k_t else None
+    residual_part = {}
+    if residual:
+        for k in {lam.size, k_t} - {0}:
+            residual_part[k] = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
+
+    def with_residual(sub: np.ndarray, k: int, wk: np.ndarray) -> np.ndarray:
+        if residual:
+            Rk, Rc, Rh = residual_part[k]
+            sub += Rk + 1j * (wk * Rc + Rh)
+        return sub
+
+    def solved(k: int, wk: np.ndarray) -> np.ndarray:
+        """The lowest ``k`` modes by a solve at each of the frequencies ``wk``
+        ((c, 1, 1) [rad/s]), a chunk at a time: the (n_f, k, k) dynamic stiffnesses of
+        a resolved grid (10^4 points, 99 modes) would be 1.6 GB at once."""
+        out = np.empty((wk.shape[0], Pphi.shape[0], fs.Kp.shape[1]), dtype=complex)
+        for start in range(0, wk.shape[0], FREQUENCY_CHUNK):
+            part = slice(start, start + FREQUENCY_CHUNK)
+            wp = wk[part]
+            Z = _dynamic_stiffness(lam[:k], Cm[:k, :k], Hm[:k, :k], wp)          # (c, k, k)
+            B = phiKp[:k] + 1j * (wp * phiCp[:k] + phiHp[:k])                   # (c, k, m)
+            out[part] = with_residual(Pphi[:, :k] @ np.linalg.solve(Z, B), k, wp)
+        return out
+
+    def by_poles(k: int, form) -> np.ndarray:
+        d, U, W = form
+        L = Pphi[:, :k] @ U                                                    # (n_out, 2k)
+        G = 1.0 / (1j * w[:, 0, :] - d[None, :])                               # (n_f, 2k)
+        sub = (L @ (G[:, :, None] * (W @ (phiKp[:k] + 1j * phiHp[:k])))
+               + 1j * w * (L @ (G[:, :, None] * (W @ phiCp[:k]))))
+        return with_residual(sub, k, w)
+
+    def evaluated(k: int) -> np.ndarray:
+        """Poles and residues where they agree with the solve at the checked frequencies
+        (every :data:`POLE_CHECK_EVERY`-th and each entry's peak) within
+        :data:`POLE_RTOL` of the entry's largest value there; the solve otherwise."""
+        if f.size < POLE_MIN_FREQUENCIES:
+            return solved(k, w)
+        form = _pole_residue(lam, Cm, Hm, k)
+        if form is None:
+            return solved(k, w)
+        out = by_poles(k, form)
+        peaks = np.argmax(np.abs(out).reshape(f.size, -1), axis=0)
+        idx = np.union1d(np.arange(0, f.size, POLE_CHECK_EVERY), peaks)
+        exact = solved(k, w[idx])
+        scale = np.abs(exact).max(axis=0)
+        if np.all(np.abs(out[idx] - exact) <= POLE_RTOL * scale):
+            return out
+        return solved(k, w)
+
     with threadpool_limits(1, user_api="blas"):
         # n_f small systems (k x k): a second OpenBLAS thread gains nothing, and on a
         # busy machine its hand-offs between the n_f LAPACK calls cost more than the
         # work (measured: 10-118 s instead of 1.2 s for 320 systems of 120 with two
         # other processes busy; 14 s of a 512 k DOF run's response)
-        for start in range(0, f.size, FREQUENCY_CHUNK):
-            # a chunk of frequencies at a time: the (n_f, k, k) dynamic stiffnesses of a
-            # resolved grid (10^4 points, 99 modes) would be 1.6 GB at once
-            part = slice(start, start + FREQUENCY_CHUNK)
-            wp = w[part]
-            Z = _dynamic_stiffness(lam, Cm, Hm, wp)                            # (c, k, k)
-            B = phiKp + 1j * (wp * phiCp + phiHp)                              # (c, k, m)
-
-            def superpose(k: int, Z=Z, B=B, wp=wp) -> np.ndarray:
-                # the lowest k modes alone: the leading blocks of Z and B are their own
-                sub = Pphi[:, :k] @ np.linalg.solve(Z[:, :k, :k], B[:, :k])
-                if residual:
-                    Rk, Rc, Rh = _split(PKinvB - Pphi[:, :k] @ (phiB[:k] / lam[:k, None]), fs)
-                    sub += Rk + 1j * (wp * Rc + Rh)
-                return sub
-
-            out[part] = superpose(lam.size)
-            if k_t:
-                truncated[part] = superpose(k_t)
+        out = evaluated(lam.size)
+        truncated = evaluated(k_t) if k_t else None
     return BaseResponse(f, out, "modal", lam.size, np.asarray(frequencies_hz, dtype=float),
                         residual, damping, notes, k_t, truncated)
 
@@ -438,6 +474,47 @@ def _modal_damping(fs: FreeSystem, shapes: np.ndarray, damping: str,
 
 #: Frequencies whose dynamic stiffnesses :func:`modal_superposition` forms at a time.
 FREQUENCY_CHUNK = 512
+#: Largest condition number of the modal system's eigenvectors for which
+#: :func:`modal_superposition` sums poles and residues; beyond it (nearly defective
+#: modes, e.g. two close modes strongly coupled by the damping) it solves the ``k x k``
+#: system at every frequency.
+POLE_CONDITION = 1e6
+#: Fewest frequencies for which :func:`modal_superposition` sums poles and residues:
+#: below, the solves cost little (320 frequencies of 60 modes: 0.18 s against 0.17 s)
+#: and are kept for their accuracy; a resolved grid has 4 000-20 000 (8 000 of 60 modes:
+#: 1.68 s against 0.51 s).
+POLE_MIN_FREQUENCIES = 2000
+#: The pole-residue sum is checked against the solve at every this many frequencies
+#: (and at each entry's peak) ...
+POLE_CHECK_EVERY = 32
+#: ... and kept when it agrees within this fraction of each entry's largest value there
+#: (measured on the BR-400, 60 modes: 3e-10, where the solve is within 1e-15 of a
+#: 40-digit one: the partial fractions lose digits to cancellation that the solve does
+#: not); else the solve is made at every frequency.
+POLE_RTOL = 1e-8
+
+
+def _pole_residue(lam: np.ndarray, Cm: np.ndarray, Hm: np.ndarray, k: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(d, U, W)`` of the lowest ``k`` modes' first-order form, balanced,
+    ``A = V diag(d) V^-1``, ``U = Omega^-1 V[:k]``, ``W = V^-1[:, k:]``, so that
+    ``(diag(lam) - w^2 I + j (w Cm + Hm))^-1 = U diag(1 / (j w - d)) W`` at every ``w``;
+    ``None`` when ``cond(V)`` exceeds :data:`POLE_CONDITION`."""
+    # in the balanced state [Omega q, q'] (Omega = diag(sqrt(lam))) the matrix is
+    # [[0, Omega], [-Omega - j Hm Omega^-1, -Cm]]: skew-symmetric but for the damping, so
+    # its eigenvectors are nearly orthogonal (in [q, q'] they are scaled by the
+    # frequencies, cond(V) ~ 600 on the BR-400, and the sum lost 6 digits)
+    om = np.sqrt(lam[:k])
+    A = np.zeros((2 * k, 2 * k), dtype=complex)
+    A[:k, k:] = np.diag(om)
+    A[k:, :k] = -np.diag(om) - 1j * Hm[:k, :k] / om[None, :]
+    A[k:, k:] = -Cm[:k, :k]
+    d, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    if not np.isfinite(cond) or cond > POLE_CONDITION:
+        return None
+    W = np.linalg.solve(V, np.eye(2 * k)[:, k:])
+    return d, V[:k] / om[:, None], W
 
 
 #: Largest normwise backward error (:func:`cabdyn.fem.static.backward_error`) of a given

@@ -584,6 +584,52 @@ def test_modal_superposition_on_the_touched_rows_equals_the_dense_sum(damping):
     np.testing.assert_allclose(got.transmissibility, ref, rtol=1e-12, atol=1e-12 * scale)
 
 
+@pytest.mark.parametrize("damping", ["coupled", "modal"])
+def test_many_frequencies_are_summed_from_poles_and_residues_within_the_check(
+        damping, monkeypatch):
+    # From POLE_MIN_FREQUENCIES on, the superposition sums the modal system's poles and
+    # residues (one eigendecomposition) instead of solving it per frequency. Reference: the
+    # dense per-frequency sum of the test above, on 2 401 frequencies through the modes.
+    # The sum is kept only within POLE_RTOL (1e-8 of each entry's largest value) of the
+    # solve at the checked frequencies (every 32nd and each entry's peak); against the
+    # dense sum at every frequency it was measured at 8e-13 and 8e-14 here (3e-10 on the
+    # 60-mode BR-400), so 1e-8 holds everywhere.  With the check made impossible
+    # (POLE_RTOL = 0) the result is the solve's, to the bit.
+    import scipy.linalg
+
+    import cabdyn.fem.response as response
+
+    rng = np.random.default_rng(13)
+    fs, K, M, C, H, (Kp, Cp, Hp), P = _sparse_free_system(rng)
+    lam_all, vec = scipy.linalg.eigh(K, M)
+    k = 12
+    phi, lam = vec[:, :k], lam_all[:k]
+    f = np.linspace(0.1, 1.2, 2401) * np.sqrt(lam[-1]) / (2 * np.pi)
+    assert f.size >= response.POLE_MIN_FREQUENCIES
+    calls = []
+    real = response._pole_residue
+    monkeypatch.setattr(response, "_pole_residue", lambda *a: calls.append(1) or real(*a))
+    got = response.modal_superposition(fs, f, phi, lam, damping=damping, truncate=7)
+    assert len(calls) == 2  # all modes and the truncated set
+    Cm, Hm = phi.T @ C @ phi, phi.T @ H @ phi
+    if damping == "modal":
+        Cm, Hm = np.diag(np.diag(Cm)), np.diag(np.diag(Hm))
+    flex = np.linalg.inv(K) - phi @ np.diag(1 / lam) @ phi.T
+    ref = np.empty_like(got.transmissibility)
+    for i, w in enumerate(2 * np.pi * f):
+        rhs = Kp + 1j * (w * Cp + Hp)
+        Z = np.diag(lam) - w**2 * np.eye(k) + 1j * (w * Cm + Hm)
+        ref[i] = P @ phi @ np.linalg.solve(Z, phi.T @ rhs) + P @ flex @ rhs
+    scale = np.abs(ref).max(axis=0)
+    assert np.max(np.abs(got.transmissibility - ref) / scale) < 1e-8
+    monkeypatch.setattr(response, "POLE_RTOL", 0.0)
+    solved = response.modal_superposition(fs, f, phi, lam, damping=damping, truncate=7)
+    monkeypatch.setattr(response, "POLE_MIN_FREQUENCIES", f.size + 1)
+    plain = response.modal_superposition(fs, f, phi, lam, damping=damping, truncate=7)
+    assert np.array_equal(solved.transmissibility, plain.transmissibility)
+    assert np.array_equal(solved.truncated, plain.truncated)
+
+
 def test_modes_on_another_numbering_are_read_through_shape_rows():
     # shape_rows gives the row of each free unknown in the shapes (FEModes has them on the
     # full numbering): the same numbers as the shapes on the free unknowns, so the same
