@@ -50,11 +50,13 @@ def test_br400_run_writes_the_full_report(tmp_path, capsys):
     assert main(["run", "--out", str(out)]) == 0
     data = json.loads((out / "results.json").read_text())
     assert len(data["pairs"]) == 6
-    # the response's notes (here: the grid does not resolve the lumped modes' peaks) are
-    # on the terminal as well as in results.json, one line each
-    err = capsys.readouterr().err.splitlines()
-    notes = data["response"]["notes"]
-    assert notes and all(f"cabdyn: note: response: {n}" in err for n in notes)
+    # the built-in cab's response is on the resolved grid of its resonances, whose own
+    # error estimate is below its limit: no note (on the thesis grid the run noted that
+    # the grid did not resolve the peaks); the response's notes are on the terminal too
+    # (test_flexresponse.py::test_run_prints_the_response_notes)
+    err = capsys.readouterr().err
+    assert data["response"]["grid"] == "resolved" and data["response"]["frequencies"] > 4000
+    assert data["response"]["notes"] == [] and "cabdyn: note: response:" not in err
     md = (out / "report.md").read_text()
     # The report's Table 4.4 rows carry this run's computed pairing (results.json), with
     # the rounding the report uses, not fixed text.
