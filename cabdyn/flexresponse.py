@@ -34,7 +34,6 @@ from cabdyn.core.mounts import DOFS
 from cabdyn.core.schema import Table
 from cabdyn.fe_to_lumped import lumped_from_fe
 from cabdyn.fem.analysis import FEModes
-from cabdyn.fem.modal import solve_modes
 from cabdyn.fem.model import FEModel, PointAttachment
 from cabdyn.fem.points import point_output_matrix
 from cabdyn.fem.response import (
@@ -47,6 +46,8 @@ from cabdyn.fem.response import (
     modal_response,
     modal_superposition,
     reduced_loads,
+    require_restrained,
+    restrained_modes,
 )
 from cabdyn.fem.system import FESystem, build_system
 from cabdyn.lumped.excitation import Excitation, input_spectral_matrix, parse_excitation
@@ -348,10 +349,7 @@ def fe_response(model: FEModel, *, modes: int = DEFAULT_MODES, method: str = "mo
     if exc.grid == "resolved":
         # the grid needs the FE poles: the modes first (for the direct solve as well,
         # which only takes the peaks' places from them)
-        res = solve_modes(fs.K, fs.M, modes, zero_tol_hz=model.modes.zero_tolerance_hz)
-        if res.zero_modes:
-            raise ModelError(f"the model has {res.zero_modes} zero-frequency mode(s) on its "
-                             "mounts: base excitation needs a cab restrained by its mounts")
+        res = restrained_modes(fs, modes, model.modes.zero_tolerance_hz)
         poles = modal_poles(fs, res.shapes, res.eigenvalues, damping=damping)
         grid = resolved_grid(exc, lumped, poles)
         f, inv = np.unique(grid.frequencies, return_inverse=True)
@@ -428,9 +426,7 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
     ModelError
         ``modes`` has a zero mode (a cab not restrained by its mounts).
     """
-    if modes.zero_modes:
-        raise ModelError(f"the model has {modes.zero_modes} zero-frequency mode(s) on its "
-                         "mounts: base excitation needs a cab restrained by its mounts")
+    require_restrained(modes.zero_modes)
     fs = base_excited_system(model, system, exc)
     static = None if modes.static is None else modes.static.x[fs.dofs]
     top = None if check_hz is None else int(np.sum(modes.frequencies_hz <= check_hz))
@@ -443,7 +439,8 @@ def response_from_modes(model: FEModel, system: FESystem, modes: FEModes,
                             shape_rows=fs.dofs)
         grid = resolved_grid(exc, lumped, poles)
         exc = exc.replace(frequencies=grid.frequencies)
-    f, inv = np.unique(exc.frequencies, return_inverse=True)
+    f, inv = (exc.frequencies, None) if grid is None else np.unique(exc.frequencies,
+                                                                      return_inverse=True)
     fe = modal_superposition(fs, f, modes.shapes, modes.eigenvalues,
                              modes.frequencies_hz, residual=residual, damping=damping,
                              static=static, truncate=top, shape_rows=fs.dofs)

@@ -51,7 +51,7 @@ from threadpoolctl import threadpool_limits
 from cabdyn.core.errors import ModelError
 from cabdyn.fem.elements.spring import offset_transform
 from cabdyn.fem.linalg import factorize
-from cabdyn.fem.modal import solve_modes
+from cabdyn.fem.modal import ModalResult, solve_modes
 from cabdyn.fem.model import FEModel
 from cabdyn.fem.static import backward_error
 from cabdyn.fem.system import FESystem
@@ -272,12 +272,29 @@ def modal_response(fs: FreeSystem, frequencies: np.ndarray, count: int, *,
     """
     if damping not in DAMPING:
         raise ValueError(f"damping must be one of {DAMPING}, found {damping!r}")
-    res = solve_modes(fs.K, fs.M, count, zero_tol_hz=zero_tol_hz)
-    if res.zero_modes:
-        raise ModelError(f"the model has {res.zero_modes} zero-frequency mode(s) on its "
-                         "mounts: base excitation needs a cab restrained by its mounts")
+    res = restrained_modes(fs, count, zero_tol_hz)
     return modal_superposition(fs, frequencies, res.shapes, res.eigenvalues,
                                res.frequencies_hz, residual=residual, damping=damping)
+
+
+def restrained_modes(fs: FreeSystem, count: int, zero_tol_hz: float = 1e-2) -> ModalResult:
+    """The lowest ``count`` modes of ``fs`` for a base-excited response.
+
+    Raises
+    ------
+    ModelError
+        A zero mode: the model is not restrained by its mounts (no steady state).
+    """
+    res = solve_modes(fs.K, fs.M, count, zero_tol_hz=zero_tol_hz)
+    require_restrained(res.zero_modes)
+    return res
+
+
+def require_restrained(zero_modes: int) -> None:
+    """The error for modes with ``zero_modes`` zero-frequency modes among them."""
+    if zero_modes:
+        raise ModelError(f"the model has {zero_modes} zero-frequency mode(s) on its "
+                         "mounts: base excitation needs a cab restrained by its mounts")
 
 
 def modal_superposition(fs: FreeSystem, frequencies: np.ndarray, shapes: np.ndarray,
@@ -440,18 +457,14 @@ def modal_poles(fs: FreeSystem, shapes: np.ndarray, eigenvalues: np.ndarray, *,
     Returns
     -------
     (2 k,) complex [rad/s]
-        All roots, from the eigenvalues of the ``(2 k, 2 k)`` first-order form.
+        All roots, from the eigenvalues of the ``(2 k, 2 k)`` first-order form
+        (:func:`_first_order`).
     """
     if damping not in DAMPING:
         raise ValueError(f"damping must be one of {DAMPING}, found {damping!r}")
     lam = np.asarray(eigenvalues, dtype=float)
     _, _, Cm, Hm = _modal_damping(fs, np.asarray(shapes), damping, shape_rows)
-    k = lam.size
-    A = np.zeros((2 * k, 2 * k), dtype=complex)
-    A[:k, k:] = np.eye(k)
-    A[k:, :k] = -(np.diag(lam) + 1j * Hm)
-    A[k:, k:] = -Cm
-    return np.linalg.eigvals(A)
+    return np.linalg.eigvals(_first_order(lam, Cm, Hm, lam.size))
 
 
 def _modal_damping(fs: FreeSystem, shapes: np.ndarray, damping: str,
@@ -494,22 +507,29 @@ POLE_CHECK_EVERY = 32
 POLE_RTOL = 1e-8
 
 
+def _first_order(lam: np.ndarray, Cm: np.ndarray, Hm: np.ndarray, k: int) -> np.ndarray:
+    """The lowest ``k`` modes' system ``q'' + Cm q' + (diag(lam) + j Hm) q`` in first order,
+    balanced: in the state ``[Omega q, q']`` (``Omega = diag(sqrt(lam))``) the matrix is
+    ``[[0, Omega], [-Omega - j Hm Omega^-1, -Cm]]``, skew-symmetric but for the damping,
+    so its eigenvectors are nearly orthogonal (in ``[q, q']`` they are scaled by the
+    frequencies: ``cond(V)`` 620 on the BR-400's 60 modes, and :func:`_pole_residue`'s
+    sum was 8e-10 off the solve instead of 3e-10)."""
+    om = np.sqrt(lam[:k])
+    A = np.zeros((2 * k, 2 * k), dtype=complex)
+    A[:k, k:] = np.diag(om)
+    A[k:, :k] = -np.diag(om) - 1j * Hm[:k, :k] / om[None, :]
+    A[k:, k:] = -Cm[:k, :k]
+    return A
+
+
 def _pole_residue(lam: np.ndarray, Cm: np.ndarray, Hm: np.ndarray, k: int
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """``(d, U, W)`` of the lowest ``k`` modes' first-order form, balanced,
     ``A = V diag(d) V^-1``, ``U = Omega^-1 V[:k]``, ``W = V^-1[:, k:]``, so that
     ``(diag(lam) - w^2 I + j (w Cm + Hm))^-1 = U diag(1 / (j w - d)) W`` at every ``w``;
     ``None`` when ``cond(V)`` exceeds :data:`POLE_CONDITION`."""
-    # in the balanced state [Omega q, q'] (Omega = diag(sqrt(lam))) the matrix is
-    # [[0, Omega], [-Omega - j Hm Omega^-1, -Cm]]: skew-symmetric but for the damping, so
-    # its eigenvectors are nearly orthogonal (in [q, q'] they are scaled by the
-    # frequencies, cond(V) ~ 600 on the BR-400, and the sum lost 6 digits)
     om = np.sqrt(lam[:k])
-    A = np.zeros((2 * k, 2 * k), dtype=complex)
-    A[:k, k:] = np.diag(om)
-    A[k:, :k] = -np.diag(om) - 1j * Hm[:k, :k] / om[None, :]
-    A[k:, k:] = -Cm[:k, :k]
-    d, V = np.linalg.eig(A)
+    d, V = np.linalg.eig(_first_order(lam, Cm, Hm, k))
     cond = np.linalg.cond(V)
     if not np.isfinite(cond) or cond > POLE_CONDITION:
         return None

@@ -125,17 +125,28 @@ def resolved_frequencies(poles: np.ndarray, base: np.ndarray) -> tuple[np.ndarra
         The points of the same grid with every other clustered point left out (the
         clustering step doubled; the same count in every row), for :func:`integrate`.
     """
+    F, (coarse,) = _assembled(poles, base, (2,))
+    return F, coarse
+
+
+def _assembled(poles: np.ndarray, base: np.ndarray, steps: tuple[int, ...]
+               ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """:func:`resolved_frequencies`' grid and, per step ``s`` of ``steps``, the subset
+    with every ``s``-th geometric and clustered point (all of the excitation's)."""
     lo, hi = float(base[0]), float(base[-1])
     base = np.concatenate([np.asarray(base, dtype=float), np.geomspace(lo, hi, BASE_POINTS)])
     peaks = peak_points(poles, lo, hi)
     n = poles.shape[0]
     grid = np.concatenate([np.broadcast_to(base, (n, base.size)), peaks], 1)
-    keep = np.concatenate([np.ones(base.size - BASE_POINTS, bool),
-                           np.arange(BASE_POINTS) % 2 == 0,
-                           np.tile(np.arange(PEAK_POINTS) % 2 == 0,
-                                   peaks.shape[1] // PEAK_POINTS)])
     order = np.argsort(grid, axis=1, kind="stable")
-    return np.take_along_axis(grid, order, 1), keep[order]
+    masks = []
+    for step in steps:
+        keep = np.concatenate([np.ones(base.size - BASE_POINTS, bool),
+                               np.arange(BASE_POINTS) % step == 0,
+                               np.tile(np.arange(PEAK_POINTS) % step == 0,
+                                       peaks.shape[1] // PEAK_POINTS)])
+        masks.append(keep[order])
+    return np.take_along_axis(grid, order, 1), masks
 
 
 def integrate(psd: np.ndarray, F: np.ndarray, coarse: np.ndarray) -> np.ndarray:
@@ -361,23 +372,8 @@ def response_grid(poles: np.ndarray, base: np.ndarray
         multiples of 4, so both keep the ends and the peak centres).
     """
     up = np.asarray(poles, dtype=complex)
-    up = up[up.imag > 0][None, :]
-    base = np.asarray(base, dtype=float)
-    F, half = resolved_frequencies(up, base)
-    n_peaks = up.shape[1]
-
-    def every(step: int) -> np.ndarray:
-        return np.concatenate([np.ones(base.size, bool), np.arange(BASE_POINTS) % step == 0,
-                               np.tile(np.arange(PEAK_POINTS) % step == 0, n_peaks)])
-
-    # the order resolved_frequencies sorts by: the same stable argsort of the same grid
-    lo, hi = float(base[0]), float(base[-1])
-    grid = np.concatenate([base, np.geomspace(lo, hi, BASE_POINTS),
-                           peak_points(up, lo, hi)[0]])
-    order = np.argsort(grid, kind="stable")
-    if not np.array_equal(grid[order], F[0]) or not np.array_equal(every(2)[order], half[0]):
-        raise AssertionError("the resolved grid's subsets are out of step with its points")
-    return F[0], half[0], every(4)[order]
+    F, (half, quarter) = _assembled(up[up.imag > 0][None, :], base, (2, 4))
+    return F[0], half[0], quarter[0]
 
 
 def trapezoid_weights(F: np.ndarray) -> np.ndarray:
@@ -414,21 +410,19 @@ def resolved_summary(name: str, F: np.ndarray, half: np.ndarray, quarter: np.nda
     """
     levels = [summarise(name, F[m], psd[m], weightings)
               for m in (np.ones(F.size, bool), half, quarter)]
-    errors = []
 
-    def extrapolated(attr: str) -> np.ndarray:
+    def extrapolated(attr: str) -> tuple[np.ndarray, float]:
         t1, t2, t4 = (getattr(loc, attr) ** 2 for loc in levels)
         r1 = np.maximum((4.0 * t1 - t2) / 3.0, 0.0)
         r2 = (4.0 * t2 - t4) / 3.0
         big = (r1 >= 1e-12 * r1.max(initial=0.0)) & (r1 > 0.0)
-        errors.append(np.max(np.abs(r1 - r2)[big] / (15.0 * r1[big]), initial=0.0))
-        return np.sqrt(r1)
+        return np.sqrt(r1), float(np.max(np.abs(r1 - r2)[big] / (15.0 * r1[big]), initial=0.0))
 
-    rms, weighted = extrapolated("rms"), extrapolated("weighted_rms")
+    (rms, e_rms), (weighted, e_weighted) = extrapolated("rms"), extrapolated("weighted_rms")
     a_v = float(iso2631.vibration_total_value(weighted[:3]))
     fine = levels[0]
     return (LocationResponse(name, fine.psd, rms, fine.peak, fine.msp_hz, weighted, a_v),
-            float(max(errors)))
+            max(e_rms, e_weighted))
 
 
 def error_note(worst: float, where: str) -> tuple[str, ...]:
